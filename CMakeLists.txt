@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(qrreader)
+
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs)
+
+# The Python package src/qrreader (library + qrreader.ros), from the same setup.py pip uses.
+catkin_python_setup()
+
+add_message_files(FILES QRCode.msg QRCodeArray.msg)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs)
+
+# Devel-space relays and installed copies carry the configured interpreter (the .venv's), not
+# whatever python3 comes first on PATH.
+catkin_install_python(PROGRAMS scripts/qrreader_node scripts/qrreader_print
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# The library looks for its OpenCL sources in <prefix>/share/qrreader/kernels when installed.
+install(DIRECTORY kernels/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/kernels
+  FILES_MATCHING PATTERN "*.cl")
+# demo.launch replays the shipped bag, also from an install space.
+install(FILES test/bags/demo.bag test/bags/demo.expected.json
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/test/bags)
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  # The test node gets a relay with the configured interpreter like the node itself.
+  catkin_install_python(PROGRAMS test/rostest/check_replay.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_rostest(test/rostest/replay.test)
+endif()

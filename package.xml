@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>qrreader</name>
+  <version>0.1.0</version>
+  <description>
+    Finds and reads QR codes in camera frames (OpenCL line scan, ZBar decoding) and publishes them as
+    qrreader/QRCodeArray: text, exact payload bytes and the four corners of every code.
+  </description>
+  <maintainer email="qrreader@example.org">qrreader maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <!-- python3-setuptools: catkin_python_setup() runs setup.py -->
+  <buildtool_depend>python3-setuptools</buildtool_depend>
+
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+
+  <!-- the node -->
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>cv_bridge</exec_depend>
+  <!-- the core library; pyopencl (with PoCL), pyzbar and rosbags come from PyPI (requirements.txt) -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>libzbar0</exec_depend>
+  <!-- launch/demo.launch replays a bag -->
+  <exec_depend>rosbag</exec_depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>rosunit</test_depend>
+  <test_depend>rosgraph</test_depend>
+  <test_depend>python3-pytest</test_depend>
+</package>
