@@ -13,6 +13,7 @@ setup(
     entry_points={
         "console_scripts": [
             "qrreader = qrreader.cli:main",
+            "qrreader-make-bag = qrreader.ros.bag:main",
         ],
     },
 )
