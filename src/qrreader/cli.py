@@ -1,0 +1,126 @@
+"""The `qrreader` command: read QR codes from image files, folders (recursive) and videos."""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+IMAGE_EXT = {".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pbm", ".gif", ".jp2"}
+VIDEO_EXT = {".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg"}
+
+
+def load_image(path) -> np.ndarray:
+    """Image in its stored pixel frame (EXIF orientation not applied), BGR or grey uint8.
+    Raises OSError when the file cannot be read as an image."""
+    data = np.fromfile(str(path), dtype=np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION) if data.size else None
+    if img is None:
+        raise OSError(f"cannot read {path} as an image")
+    return img
+
+
+def expand(paths):
+    """Files to read: folders are walked recursively (images and videos, sorted)."""
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            for root, dirs, files in os.walk(p):
+                dirs.sort()
+                for f in sorted(files):
+                    if Path(f).suffix.lower() in IMAGE_EXT | VIDEO_EXT:
+                        yield Path(root) / f
+        else:
+            yield p
+
+
+def frames(path: Path):
+    """(frame index or None, image) of a file: one for an image, every frame for a video."""
+    if path.suffix.lower() in VIDEO_EXT:
+        cap = cv2.VideoCapture(str(path))
+        if not cap.isOpened():
+            raise OSError(f"cannot open {path} as a video")
+        i = 0
+        try:
+            while True:
+                ok, frame = cap.read()
+                if not ok:
+                    break
+                yield i, frame
+                i += 1
+        finally:
+            cap.release()
+        if i == 0:
+            raise OSError(f"no frames could be read from {path}")
+    else:
+        yield None, load_image(path)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="qrreader", description=__doc__)
+    ap.add_argument("paths", nargs="+", metavar="PATH", help="image files, folders (recursive) or videos")
+    ap.add_argument("--backend", choices=("auto", "opencl", "numpy"), default="auto")
+    ap.add_argument("--device", default=None, help="OpenCL device: gpu, cpu, P:D or a name substring")
+    ap.add_argument("--window", type=int, default=None, help="threshold window in px (odd); default scales with the image")
+    ap.add_argument("-C", type=int, default=10, help="threshold offset in grey levels (default 10)")
+    ap.add_argument("--json", action="store_true", help="one JSON line per image (per frame for videos)")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
+
+    from . import Reader
+    from .errors import QRReaderError
+    try:
+        reader = Reader(backend=args.backend, device=args.device, window=args.window, C=args.C)
+    except (QRReaderError, ValueError) as exc:
+        print(f"qrreader: {exc}", file=sys.stderr)
+        return 2
+
+    files = list(expand(args.paths))
+    bar = None
+    if not args.no_progress and len(files) > 1 and sys.stderr.isatty():
+        from tqdm import tqdm
+        bar = tqdm(total=len(files), unit="file", file=sys.stderr)
+    failed = 0
+    for path in files:
+        try:
+            for index, img in frames(path):
+                t = time.perf_counter()
+                codes = reader.decode(img)
+                ms = 1e3 * (time.perf_counter() - t)
+                _print(path, index, codes, ms, args.json)
+        except (OSError, QRReaderError) as exc:
+            failed += 1
+            msg = f"qrreader: {path}: {exc}"
+            (bar.write(msg, file=sys.stderr) if bar else print(msg, file=sys.stderr))
+        if bar:
+            bar.update(1)
+    if bar:
+        bar.close()
+    return 1 if failed else 0
+
+
+def _print(path, index, codes, ms, as_json):
+    if as_json:
+        rec = {"file": str(path)}
+        if index is not None:
+            rec["frame"] = index
+        rec["codes"] = [c.to_dict() for c in codes]
+        rec["ms"] = round(ms, 2)
+        print(json.dumps(rec, ensure_ascii=False), flush=True)
+        return
+    where = f"{path}" if index is None else f"{path}#{index}"
+    for c in codes:
+        pts = " ".join(f"{x:.1f},{y:.1f}" for x, y in c.corners)
+        flags = "".join([" inverted" if c.inverted else "", " mirrored" if c.mirrored else ""])
+        print(f"{where}: {c.text!r} [{pts}]{flags}", flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""Corners of a code (stage 5).
+
+The three outer corners: from each finder centre, scan outward along the diagonal towards the estimated
+corner (3.5 modules along both code axes) through centre block, light ring and dark ring; the corner is
+where the dark ring is left. The fourth corner (thesis 4.1.6): start from the parallelogram estimate
+TR + BL - TL, move it along one code axis at a time, sample the border line from the neighbouring corner to
+it with Bresenham's algorithm, and keep the position where the share of dark modules under the line drops
+most (the last row/column of modules -> quiet zone).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .finders import FinderPatterns
+from .grouping import Triplet
+
+
+@dataclass
+class Quad:
+    corners: np.ndarray     # (4, 2) TL, TR, BR, BL outer corners, image px
+    size: int               # estimated modules per side
+    module: float           # module size, px
+    pol: int                # 0 normal, 1 inverted
+    finders: tuple          # (tl, tr, bl) indices into the FinderPatterns
+
+
+def bresenham(x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels of the line (x0, y0)-(x1, y1) by Bresenham's algorithm, in closed form (vectorized): step
+    one pixel along the major axis; the minor coordinate is the one the error term selects."""
+    dx, dy = x1 - x0, y1 - y0
+    n = max(abs(dx), abs(dy))
+    if n == 0:
+        return np.array([x0]), np.array([y0])
+    i = np.arange(n + 1)
+    if abs(dx) >= abs(dy):
+        xs = x0 + np.sign(dx) * i
+        ys = y0 + np.sign(dy) * ((2 * i * abs(dy) + abs(dx)) // (2 * abs(dx)))
+    else:
+        ys = y0 + np.sign(dy) * i
+        xs = x0 + np.sign(dx) * ((2 * i * abs(dx) + abs(dy)) // (2 * abs(dy)))
+    return xs, ys
+
+
+def _sample(dark: np.ndarray, xs: np.ndarray, ys: np.ndarray, pol: int) -> np.ndarray:
+    """Module colour (1 = dark module of the code) at pixels; outside the image counts as light."""
+    h, w = dark.shape
+    inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    v = np.zeros(len(xs), np.uint8)
+    v[inside] = dark[ys[inside], xs[inside]] ^ pol
+    v[~inside] = 0
+    return v
+
+
+def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
+    """Scan from a finder centre towards its estimated outer corner; return the refined corner."""
+    d = estimate - centre
+    dist = float(np.hypot(*d))
+    if dist < 2:
+        return estimate
+    end = centre + d * 1.6
+    xs, ys = bresenham(int(round(centre[0])), int(round(centre[1])), int(round(end[0])), int(round(end[1])))
+    v = _sample(dark, xs, ys, pol)
+    # centre block (1) -> light ring (0) -> dark ring (1) -> outside (0)
+    k0 = np.argmax(v == 0)
+    if v[k0] != 0:
+        return estimate
+    k1 = k0 + np.argmax(v[k0:] == 1)
+    if v[k1] != 1:
+        return estimate
+    k2 = k1 + np.argmax(v[k1:] == 0)
+    if v[k2] != 0:
+        return estimate
+    frac = (k2 - 0.5) / max(len(v) - 1, 1)
+    t = frac * 1.6                                 # in units of the estimate distance
+    if not (0.75 <= t <= 1.3):
+        return estimate
+    return centre + d * t
+
+
+def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
+    """Move p0 along axis (one module vector) over [-span, span] modules; return the offset (modules) at
+    which the dark share of the line pivot->p drops most when moving outward."""
+    offs = np.arange(-span, span + step / 2, step)
+    fr = np.empty(len(offs))
+    for i, a in enumerate(offs):
+        p = p0 + a * axis
+        q0 = pivot + skip * (p - pivot)
+        xs, ys = bresenham(int(round(q0[0])), int(round(q0[1])), int(round(p[0])), int(round(p[1])))
+        fr[i] = _sample(dark, xs, ys, pol).mean()
+    drop = fr[:-1] - fr[1:]
+    k = int(np.argmax(drop))
+    if drop[k] <= 0.05:
+        return 0.0
+    return float(offs[k] + step / 2)
+
+
+def snap_size(modules_between_centres: float) -> int:
+    """Modules per side (21, 25, ..., 177) nearest to a finder-centre distance in modules (= size - 7)."""
+    k = int(round((modules_between_centres + 7 - 17) / 4.0))
+    return 17 + 4 * min(max(k, 1), 40)
+
+
+def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = False) -> Quad:
+    tl, tr, bl = t.tl, t.tr, t.bl
+    if mirrored:
+        tr, bl = bl, tr
+    pol = int(fp.pol[tl])
+    A = np.array([fp.x[tl], fp.y[tl]])
+    B = np.array([fp.x[tr], fp.y[tr]])
+    C = np.array([fp.x[bl], fp.y[bl]])
+    u, v = B - A, C - A
+    # run widths along rows/columns are stretched by 1/max(|cos|,|sin|) when the code is rotated
+    ang = np.arctan2(u[1], u[0])
+    stretch = max(abs(np.cos(ang)), abs(np.sin(ang)))
+    m = float(np.mean(fp.module[[tl, tr, bl]])) * stretch
+    between = 0.5 * (np.hypot(*u) + np.hypot(*v)) / max(m, 1e-6)
+    size = snap_size(between)
+    n = size - 7
+    mu, mv = u / n, v / n
+    est_tl = A - 3.5 * (mu + mv)
+    est_tr = B + 3.5 * (mu - mv)
+    est_bl = C + 3.5 * (mv - mu)
+    c_tl = _outer_corner(dark, A, est_tl, pol)
+    c_tr = _outer_corner(dark, B, est_tr, pol)
+    c_bl = _outer_corner(dark, C, est_bl, pol)
+    # fourth corner: parallelogram estimate, then the border search along each axis in turn
+    p = c_tr + c_bl - c_tl
+    span = max(3.0, 0.2 * n)
+    skip = 7.0 / size          # the part of the border beside the finder pattern does not move the edge
+    a = _border_search(dark, c_tr, p, mu, pol, span, skip=skip)
+    p = p + a * mu
+    b = _border_search(dark, c_bl, p, mv, pol, span, skip=skip)
+    p = p + b * mv
+    a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
+    p = p + a * mu
+    corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)
+    module = float(np.mean([np.hypot(*(c_tr - c_tl)), np.hypot(*(c_bl - c_tl))]) / size)
+    return Quad(corners, size, module, pol, (tl, tr, bl))

@@ -1,0 +1,170 @@
+"""Clustering of row and column hits into finder patterns (stage 3, thesis 4.1.3-4.1.4).
+
+Row hits of one finder pattern lie on consecutive rows with nearly the same centre and width; they are
+linked row to row (a gap of one row is bridged) and the linked groups are the row clusters. Column hits
+give column clusters the same way. A finder pattern is a row cluster and a column cluster of the same
+polarity that cross each other: the row cluster's centre x lies in the column cluster's column span and
+the column cluster's centre y in the row cluster's row span, with similar sizes. Its centre is
+(x of the row cluster, y of the column cluster): both are means of run midpoints, the precise coordinates.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scan import Hits
+
+MAX_CLUSTERS = 3000   # per direction; the strongest kept (textures can make many)
+
+
+@dataclass
+class Clusters:
+    along: np.ndarray   # mean centre along the lines (px)
+    across: np.ndarray  # mean line index (px)
+    lo: np.ndarray      # first line
+    hi: np.ndarray      # last line
+    width: np.ndarray   # mean total width (px)
+    count: np.ndarray   # number of hits
+    pol: np.ndarray
+
+
+@dataclass
+class FinderPatterns:
+    x: np.ndarray
+    y: np.ndarray
+    module_x: np.ndarray   # module size seen along rows (px)
+    module_y: np.ndarray   # module size seen along columns (px)
+    pol: np.ndarray        # 0 normal, 1 inverted
+    strength: np.ndarray   # hits in the two clusters
+
+    def __len__(self):
+        return len(self.x)
+
+    @property
+    def module(self) -> np.ndarray:
+        return 0.5 * (self.module_x + self.module_y)
+
+    def take(self, idx) -> "FinderPatterns":
+        return FinderPatterns(self.x[idx], self.y[idx], self.module_x[idx], self.module_y[idx],
+                              self.pol[idx], self.strength[idx])
+
+
+def _connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected components of an undirected graph given by edge lists, by min-label propagation with
+    pointer jumping (vectorized; converges in a few rounds for the short chains clusters make)."""
+    labels = np.arange(n)
+    if len(a) == 0:
+        return labels
+    while True:
+        m = np.minimum(labels[a], labels[b])
+        new = labels.copy()
+        np.minimum.at(new, a, m)
+        np.minimum.at(new, b, m)
+        new = new[new]
+        new = new[new]
+        if np.array_equal(new, labels):
+            return labels
+        labels = new
+
+
+def cluster_hits(h: Hits) -> Clusters:
+    n = len(h)
+    if n == 0:
+        z = np.zeros(0)
+        return Clusters(z, z, z, z, z, z, np.zeros(0, np.uint8))
+    line = h.line.astype(np.int64)
+    pos2 = h.pos2.astype(np.int64)
+    width = h.width.astype(np.int64)
+    pol = h.pol.astype(np.int64)
+    span = int(pos2.max()) + 4 * int(width.max()) + 8
+    nlines = int(line.max()) + 4
+    key = (pol * nlines + line) * span + pos2          # sorted order of hits: pol, line, position
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    a_list, b_list = [], []
+    tol2 = np.maximum(2, (2 * width) // 7)              # one module, in half pixels
+    for dl in (1, 2):
+        lo_key = key + dl * span - tol2
+        hi_key = key + dl * span + tol2
+        lo = np.searchsorted(skey, lo_key, side="left")
+        hi = np.searchsorted(skey, hi_key, side="right")
+        has = hi > lo
+        i = np.nonzero(has)[0]
+        j = order[lo[has]]                              # nearest-left candidate in the next line(s)
+        # similar total width (perspective changes it slowly from line to line)
+        wi, wj = width[i], width[j]
+        ok = (4 * wj >= 3 * wi) & (4 * wi >= 3 * wj)
+        a_list.append(i[ok])
+        b_list.append(j[ok])
+    a = np.concatenate(a_list)
+    b = np.concatenate(b_list)
+    lab = _connected_labels(n, a, b)
+    _, lab = np.unique(lab, return_inverse=True)
+    k = lab.max() + 1
+    cnt = np.bincount(lab, minlength=k).astype(np.float64)
+    along = np.bincount(lab, pos2 * 0.5, minlength=k) / cnt
+    across = np.bincount(lab, line, minlength=k) / cnt
+    wmean = np.bincount(lab, width, minlength=k) / cnt
+    lo = np.full(k, np.iinfo(np.int64).max)
+    hi = np.full(k, -1)
+    np.minimum.at(lo, lab, line)
+    np.maximum.at(hi, lab, line)
+    cpol = np.zeros(k, np.int64)
+    cpol[lab] = pol
+    return Clusters(along, across, lo.astype(np.float64), hi.astype(np.float64), wmean, cnt,
+                    cpol.astype(np.uint8))
+
+
+def _keep_plausible(c: Clusters) -> Clusters:
+    """A cluster through a finder centre spans about 3 modules (3/7 of the width) of lines; keep those
+    that span at least a fifth of that (blur and noise lose lines), and at least 2 lines."""
+    need = np.maximum(2, 0.2 * 3.0 * c.width / 7.0)
+    ok = (c.count >= need) & ((c.hi - c.lo + 1) <= 1.5 * c.width)
+    idx = np.nonzero(ok)[0]
+    if len(idx) > MAX_CLUSTERS:
+        idx = idx[np.argsort(-c.count[idx], kind="stable")[:MAX_CLUSTERS]]
+        idx.sort()
+    return Clusters(*(getattr(c, f)[idx] for f in ("along", "across", "lo", "hi", "width", "count", "pol")))
+
+
+def find_patterns(rows: Hits, cols: Hits) -> FinderPatterns:
+    """Finder patterns from the hits of both scan directions."""
+    rc = _keep_plausible(cluster_hits(rows))
+    cc = _keep_plausible(cluster_hits(cols))
+    if len(rc.along) == 0 or len(cc.along) == 0:
+        z = np.zeros(0)
+        return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
+    # row cluster: x = along, y = across; column cluster: x = across, y = along
+    rx, ry = rc.along[:, None], rc.across[:, None]
+    cx, cy = cc.across[None, :], cc.along[None, :]
+    rw, cw = rc.width[:, None], cc.width[None, :]
+    tol = 0.5 + 0.5 * (rw + cw) / 14.0                      # one module (mean of both), + half a pixel
+    cross = ((rx >= cc.lo[None, :] - tol) & (rx <= cc.hi[None, :] + tol)
+             & (cy >= rc.lo[:, None] - tol) & (cy <= rc.hi[:, None] + tol))
+    close = (np.abs(rx - cx) <= 2 * tol) & (np.abs(ry - cy) <= 2 * tol)
+    similar = (rw <= 2.0 * cw) & (cw <= 2.0 * rw)
+    same = rc.pol[:, None] == cc.pol[None, :]
+    ok = cross & close & similar & same
+    ri, ci = np.nonzero(ok)
+    if len(ri) == 0:
+        z = np.zeros(0)
+        return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
+    # one-to-one: best pairs first (closest centres), each cluster used once
+    d = np.hypot(rx[ri, 0] - cx[0, ci], ry[ri, 0] - cy[0, ci])
+    o = np.argsort(d, kind="stable")
+    ri, ci = ri[o], ci[o]
+    _, first_r = np.unique(ri, return_index=True)
+    keep = np.zeros(len(ri), bool)
+    keep[first_r] = True
+    ri2, ci2 = ri[keep], ci[keep]
+    o2 = np.argsort(d[o][keep], kind="stable")
+    ri2, ci2 = ri2[o2], ci2[o2]
+    _, first_c = np.unique(ci2, return_index=True)
+    ri2, ci2 = ri2[np.sort(first_c)], ci2[np.sort(first_c)]
+    fp = FinderPatterns(
+        x=rc.along[ri2], y=cc.along[ci2],
+        module_x=rc.width[ri2] / 7.0, module_y=cc.width[ci2] / 7.0,
+        pol=rc.pol[ri2], strength=rc.count[ri2] + cc.count[ci2])
+    o3 = np.lexsort((fp.x, fp.y, -fp.strength))   # deterministic order: strongest first
+    return fp.take(o3)

@@ -1,0 +1,74 @@
+"""Grouping of finder patterns into codes (stage 4): triplets forming the right-angled corner of a code.
+
+For three patterns of one polarity and similar module size, the corner (top-left) is the one opposite
+the longest side; the two legs must be of similar length, meet at roughly a right angle (perspective
+allowed), and be 10..200 modules long (versions 1..40 have 14..170 modules between finder centres).
+Which leg is top-right follows from the sign of the cross product in image coordinates (y down); a
+mirrored code swaps the two, which the decoder tries as a second reading.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .finders import FinderPatterns
+
+MAX_PATTERNS = 60     # per polarity, strongest first: bounds the n^3 triplet search
+MAX_TRIPLETS = 40
+
+
+@dataclass
+class Triplet:
+    tl: int   # indices into the FinderPatterns
+    tr: int
+    bl: int
+    score: float
+
+
+def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS) -> list[Triplet]:
+    out: list[Triplet] = []
+    for pol in (0, 1):
+        idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
+        if len(idx) < 3:
+            continue
+        n = len(idx)
+        i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+        m = (i < j) & (j < k)
+        tri = idx[np.stack([i[m], j[m], k[m]], axis=1)]          # (T, 3)
+        out.extend(_score(fp, tri))
+    out.sort(key=lambda t: t.score)
+    return out[:max_triplets]
+
+
+def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:
+    p = np.stack([fp.x, fp.y], axis=1)[tri]                     # (T, 3, 2)
+    mod = fp.module[tri]                                         # (T, 3)
+    # side opposite vertex v: between the other two
+    opp = np.stack([np.linalg.norm(p[:, 1] - p[:, 2], axis=1),
+                    np.linalg.norm(p[:, 0] - p[:, 2], axis=1),
+                    np.linalg.norm(p[:, 0] - p[:, 1], axis=1)], axis=1)
+    corner = np.argmax(opp, axis=1)
+    t = np.arange(len(tri))
+    a = p[t, corner]
+    b = p[t, (corner + 1) % 3]
+    c = p[t, (corner + 2) % 3]
+    u, v = b - a, c - a
+    lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    cosang = np.einsum("ij,ij->i", u, v) / np.maximum(lu * lv, 1e-9)
+    mmin, mmax = mod.min(axis=1), mod.max(axis=1)
+    mmean = mod.mean(axis=1)
+    legs = 0.5 * (lu + lv) / np.maximum(mmean, 1e-9)           # modules between finder centres
+    ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
+    ok = ((mmax <= 1.8 * mmin) & (ratio <= 1.8) & (np.abs(cosang) <= 0.6)
+          & (legs >= 10) & (legs <= 200))
+    score = np.abs(cosang) + (ratio - 1.0) + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0)
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    res = []
+    for ti in np.nonzero(ok)[0]:
+        tl = int(tri[ti, corner[ti]])
+        o1 = int(tri[ti, (corner[ti] + 1) % 3])
+        o2 = int(tri[ti, (corner[ti] + 2) % 3])
+        tr, bl = (o1, o2) if cross[ti] > 0 else (o2, o1)
+        res.append(Triplet(tl, tr, bl, float(score[ti])))
+    return res

@@ -1,0 +1,45 @@
+"""Local adaptive threshold (stage 1), NumPy reference of kernels/threshold.cl.
+
+A pixel is dark when it is below the mean of its window minus C. The window is clamped at the image
+border (the mean is taken over the pixels that exist), and the test is done in integers,
+(grey + C) * area < window_sum, so that the OpenCL kernel and this code agree bit for bit.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+MAX_WINDOW = 255  # window sums stay below 2**24, exact in float32 and int32
+
+
+def auto_window(height: int, width: int, minimum: int = 33) -> int:
+    """Window for an image size: the thesis's 33 px at least, about 1/8 of the shorter side above that,
+    so that large modules (the 3x3 finder centre) still sit inside one window."""
+    w = max(minimum, int(round(min(height, width) / 8.0)))
+    w = min(w, MAX_WINDOW)
+    return w | 1  # odd
+
+
+def check_window(window: int) -> int:
+    window = int(window)
+    if window < 3 or window > MAX_WINDOW or window % 2 == 0:
+        raise ValueError(f"threshold window must be odd and in 3..{MAX_WINDOW}, got {window}")
+    return window
+
+
+def window_area(n: int, radius: int) -> np.ndarray:
+    """Number of pixels of a clamped 1-D window at each position of a line of length n."""
+    i = np.arange(n)
+    return (np.minimum(i + radius, n - 1) - np.maximum(i - radius, 0) + 1).astype(np.int32)
+
+
+def threshold(grey: np.ndarray, window: int, c: int) -> np.ndarray:
+    """HxW uint8 image -> HxW uint8, 1 where dark, 0 where light."""
+    h, w = grey.shape
+    r = window // 2
+    # Unnormalized box sum with zero padding = sum over the clamped window.
+    sums = cv2.boxFilter(grey, cv2.CV_32F, (window, window), normalize=False,
+                         borderType=cv2.BORDER_CONSTANT)
+    area = window_area(h, r)[:, None] * window_area(w, r)[None, :]
+    lhs = (grey.astype(np.int32) + int(c)) * area
+    return (lhs < sums.astype(np.int32)).astype(np.uint8)

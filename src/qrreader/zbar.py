@@ -1,0 +1,95 @@
+"""ZBar decoding of a rectified crop (stage 7), through pyzbar's ctypes bindings.
+
+Two scanners: one in ZBar's text mode (it applies ECI and guesses Shift-JIS / Latin-1, so `text` matches
+what other readers show) and one in binary mode for the exact payload bytes; the binary pass only runs
+on a crop that the text pass has read.
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import BackendError
+
+try:
+    from pyzbar import wrapper as zw
+except Exception as exc:  # libzbar0 missing: pyzbar raises ImportError at import
+    zw = None
+    _IMPORT_ERROR = exc
+else:
+    _IMPORT_ERROR = None
+
+ZBAR_QRCODE = 64
+ZBAR_CFG_ENABLE = 0
+ZBAR_CFG_BINARY = 4      # zbar >= 0.23: return the raw payload bytes (Debian 12: 0.23.92)
+_FOURCC_Y800 = 0x30303859
+
+
+@dataclass
+class Symbol:
+    data: bytes
+    points: np.ndarray   # (k, 2) ZBar's location polygon in crop pixels
+
+
+class ZBar:
+    def __init__(self):
+        if zw is None:
+            raise BackendError(f"ZBar is not available (apt install libzbar0): {_IMPORT_ERROR}")
+        self._text = self._scanner(binary=False)
+        self._binary = self._scanner(binary=True)
+
+    @staticmethod
+    def _scanner(binary: bool):
+        s = zw.zbar_image_scanner_create()
+        zw.zbar_image_scanner_set_config(s, 0, ZBAR_CFG_ENABLE, 0)            # all symbologies off
+        zw.zbar_image_scanner_set_config(s, ZBAR_QRCODE, ZBAR_CFG_ENABLE, 1)  # QR only
+        if binary:
+            zw.zbar_image_scanner_set_config(s, ZBAR_QRCODE, ZBAR_CFG_BINARY, 1)
+        return s
+
+    def __del__(self):
+        for s in (getattr(self, "_text", None), getattr(self, "_binary", None)):
+            if s is not None and zw is not None:
+                zw.zbar_image_scanner_destroy(s)
+
+    def _scan(self, scanner, crop: np.ndarray) -> list[Symbol]:
+        crop = np.ascontiguousarray(crop, dtype=np.uint8)
+        h, w = crop.shape
+        img = zw.zbar_image_create()
+        try:
+            zw.zbar_image_set_format(img, _FOURCC_Y800)
+            zw.zbar_image_set_size(img, w, h)
+            buf = crop.tobytes()
+            zw.zbar_image_set_data(img, ctypes.cast(buf, ctypes.c_void_p), len(buf), None)
+            n = zw.zbar_scan_image(scanner, img)
+            out = []
+            if n > 0:
+                sym = zw.zbar_image_first_symbol(img)
+                while sym:
+                    data = ctypes.string_at(zw.zbar_symbol_get_data(sym), zw.zbar_symbol_get_data_length(sym))
+                    k = zw.zbar_symbol_get_loc_size(sym)
+                    pts = np.array([[zw.zbar_symbol_get_loc_x(sym, i), zw.zbar_symbol_get_loc_y(sym, i)]
+                                    for i in range(k)], np.float64).reshape(-1, 2)
+                    out.append(Symbol(data, pts))
+                    sym = zw.zbar_symbol_next(sym)
+            return out
+        finally:
+            zw.zbar_image_destroy(img)
+
+    def read(self, crop: np.ndarray):
+        """(text, data bytes, ZBar points) of the symbol nearest the crop centre, or None."""
+        syms = self._scan(self._text, crop)
+        if not syms:
+            return None
+        c = np.array(crop.shape[::-1], np.float64) / 2.0
+
+        def dist(s):
+            return float(np.hypot(*(s.points.mean(axis=0) - c))) if len(s.points) else 0.0
+
+        best = min(syms, key=dist)
+        text = best.data.decode("utf-8", errors="replace")
+        raw = self._scan(self._binary, crop)
+        data = min(raw, key=dist).data if raw else best.data
+        return text, data, best.points
