@@ -3,7 +3,7 @@
 #   1. Debian packages: ROS 1 (rospy, catkin, rostest, rosbag), cv_bridge, libzbar0
 #   2. .venv made from Debian's /usr/bin/python3 (--system-site-packages, so rospy and cv_bridge import)
 #   3. qrreader installed into it (editable), console scripts in .venv/bin
-#   4. the catkin workspace ws/ (ws/src/qrreader -> this repository), built with catkin_make
+#   4. the catkin workspace ws/ (ws/src/qrreader: links to this repository's entries), built with catkin_make
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -44,8 +44,17 @@ fi
 
 if [ -f CMakeLists.txt ]; then
   echo "== building the catkin workspace ws/"
-  mkdir -p ws/src
-  [ -L ws/src/qrreader ] || ln -sfn "$root" ws/src/qrreader
+  # ws/src/qrreader holds one symlink per top-level entry of the repository, not one link to the root:
+  # a package that contains its own workspace sends roslaunch's file search (os.walk following links)
+  # round the loop ("multiple files named [demo.launch] in package [qrreader]").
+  pkg=ws/src/qrreader
+  if [ -L "$pkg" ]; then rm "$pkg"; fi
+  mkdir -p "$pkg"
+  find "$pkg" -maxdepth 1 -xtype l -delete          # links to entries that are gone
+  for entry in "$root"/*; do
+    case "$(basename "$entry")" in ws|build|ws-build.log) continue ;; esac
+    ln -sfn "$entry" "$pkg/$(basename "$entry")"
+  done
   # shellcheck disable=SC1091
   source .venv/bin/activate
   (cd ws && catkin_make -DPYTHON_EXECUTABLE="$root/.venv/bin/python" -DCATKIN_ENABLE_TESTING=ON > ../ws-build.log 2>&1) \
