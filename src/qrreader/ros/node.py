@@ -9,6 +9,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 import rospy
 from cv_bridge import CvBridge
 from sensor_msgs.msg import CompressedImage, Image
@@ -57,6 +58,8 @@ class QRReaderNode:
         else:
             topic, msg_type = "image", Image
             self._to_array = convert.image_to_array
+        # Builds the OpenCL program now, not on the first camera frame (which would then wait for it).
+        self.reader.decode(np.zeros((64, 64), np.uint8))
         threading.Thread(target=self._work, name="qrreader-worker", daemon=True).start()
         self.sub = rospy.Subscriber(topic, msg_type, self._on_frame, queue_size=1, buff_size=BUFF_SIZE,
                                     tcp_nodelay=True)
