@@ -24,6 +24,12 @@ class Quad:
     module: float           # module size, px
     pol: int                # 0 normal, 1 inverted
     finders: tuple          # (tl, tr, bl) indices into the FinderPatterns
+    alternatives: list = None   # other guesses of the fourth corner, tried when the first does not decode
+
+    def with_fourth(self, br: np.ndarray) -> "Quad":
+        c = self.corners.copy()
+        c[2] = br
+        return Quad(c, self.size, self.module, self.pol, self.finders, [])
 
 
 def bresenham(x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
@@ -96,6 +102,15 @@ def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
     return float(offs[k] + step / 2)
 
 
+def _intersect(p, d, q, e):
+    """Intersection of the lines p + s d and q + t e, or None when (nearly) parallel."""
+    den = d[0] * e[1] - d[1] * e[0]
+    if abs(den) < 1e-6 * (np.hypot(*d) * np.hypot(*e) + 1e-12):
+        return None
+    s = ((q[0] - p[0]) * e[1] - (q[1] - p[1]) * e[0]) / den
+    return p + s * d
+
+
 def snap_size(modules_between_centres: float) -> int:
     """Modules per side (21, 25, ..., 177) nearest to a finder-centre distance in modules (= size - 7)."""
     k = int(round((modules_between_centres + 7 - 17) / 4.0))
@@ -125,16 +140,33 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     c_tl = _outer_corner(dark, A, est_tl, pol)
     c_tr = _outer_corner(dark, B, est_tr, pol)
     c_bl = _outer_corner(dark, C, est_bl, pol)
-    # fourth corner: parallelogram estimate, then the border search along each axis in turn
-    p = c_tr + c_bl - c_tl
-    span = max(3.0, 0.2 * n)
+    # fourth corner. Start: where the right edge of the TR finder and the bottom edge of the BL finder
+    # meet (each edge through the finder's two outer corners on that side), which follows perspective;
+    # the parallelogram TR + BL - TL when those edges are implausible.
+    p_par = c_tr + c_bl - c_tl
+    tr2 = _outer_corner(dark, B, B + 3.5 * (mu + mv), pol)
+    bl2 = _outer_corner(dark, C, C + 3.5 * (mu + mv), pol)
+    p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
+    starts = [p_par]
+    if p_edges is not None and np.hypot(*(p_edges - p_par)) <= 0.3 * n * np.hypot(*mu):
+        starts.insert(0, p_edges)
+    # then move it along each axis in turn to where the border lines leave the code
+    span = max(2.0, 0.1 * n)
     skip = 7.0 / size          # the part of the border beside the finder pattern does not move the edge
-    a = _border_search(dark, c_tr, p, mu, pol, span, skip=skip)
-    p = p + a * mu
-    b = _border_search(dark, c_bl, p, mv, pol, span, skip=skip)
-    p = p + b * mv
-    a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
-    p = p + a * mu
+    found = []
+    for p in starts:
+        a = _border_search(dark, c_tr, p, mu, pol, span, skip=skip)
+        p = p + a * mu
+        b = _border_search(dark, c_bl, p, mv, pol, span, skip=skip)
+        p = p + b * mv
+        a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
+        found.append(p + a * mu)
+    p = found[0]
+    # other guesses the reader tries when the first does not decode, each distinct by a module or more
+    others = []
+    for q in found[1:] + [p_par]:
+        if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [p] + others):
+            others.append(q)
     corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)
     module = float(np.mean([np.hypot(*(c_tr - c_tl)), np.hypot(*(c_bl - c_tl))]) / size)
-    return Quad(corners, size, module, pol, (tl, tr, bl))
+    return Quad(corners, size, module, pol, (tl, tr, bl), others)

@@ -15,9 +15,9 @@ from .finders import find_patterns
 from .grouping import find_triplets
 from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
-from .rectify import PX_PER_MODULE, rectify
+from .rectify import PX_PER_MODULE, rectify, render_grid
 from .result import QRCode
-from .threshold import auto_window, check_window
+from .threshold import MAX_WINDOW, auto_window, check_window
 from .zbar import ZBar
 
 log = logging.getLogger("qrreader")
@@ -76,8 +76,7 @@ class Reader:
     def device_name(self):
         return self._backend.device_name
 
-    def _threshold_scan(self, grey):
-        window = self.window or auto_window(*grey.shape)
+    def _threshold_scan(self, grey, window):
         args = (grey, window, self.C, self.tol_module, self.tol_centre, self.max_hits)
         try:
             return self._backend.threshold_scan(*args)
@@ -89,10 +88,11 @@ class Reader:
             return self._backend.threshold_scan(*args)
 
     def detect(self, image) -> list[Quad]:
-        """Located code candidates (decoded or not), best first: for evaluating the detector alone."""
+        """Located code candidates of the first pass (decoded or not), best first: for evaluating the
+        detector alone."""
         grey = to_grey(image)
         with self._lock:
-            dark, rows, cols = self._threshold_scan(grey)
+            dark, rows, cols = self._threshold_scan(grey, self.window or auto_window(*grey.shape))
             fp = find_patterns(rows, cols)
             return [locate(dark, fp, t) for t in find_triplets(fp, self.max_candidates)]
 
@@ -103,13 +103,29 @@ class Reader:
             return self._decode(grey)
 
     def _decode(self, grey: np.ndarray) -> list[QRCode]:
+        timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0}
+        found: list[QRCode] = []
+        window = self.window or auto_window(*grey.shape)
+        tried = set()
+        while window is not None and window not in tried and timing["passes"] < 2:
+            tried.add(window)
+            timing["passes"] += 1
+            window = self._pass(grey, window, found, timing)
+            if self.window is not None:
+                break   # a fixed window: one pass
+        self.last_timing = timing
+        return found
+
+    def _pass(self, grey, window, found, timing):
+        """One threshold window over the frame; adds what it reads to `found`. Returns the window for
+        another pass when finder patterns are left over whose module size does not suit this window
+        (the finder's 3-module centre must fit in the window; small blurred modules want a small one)."""
         t0 = time.perf_counter()
-        dark, rows, cols = self._threshold_scan(grey)
+        dark, rows, cols = self._threshold_scan(grey, window)
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
         triplets = find_triplets(fp, self.max_candidates)
         t2 = time.perf_counter()
-        found: list[QRCode] = []
         used: set = set()
         for t in triplets:
             if {t.tl, t.tr, t.bl} & used:
@@ -124,34 +140,51 @@ class Reader:
             found.append(code)
             used |= {t.tl, t.tr, t.bl}
         t3 = time.perf_counter()
-        self.last_timing = {"threshold_scan_ms": 1e3 * (t1 - t0), "finders_ms": 1e3 * (t2 - t1),
-                            "corners_decode_ms": 1e3 * (t3 - t2), "hits": len(rows) + len(cols),
-                            "finder_patterns": len(fp), "triplets": len(triplets)}
-        return found
+        timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
+        timing["finders_ms"] += 1e3 * (t2 - t1)
+        timing["corners_decode_ms"] += 1e3 * (t3 - t2)
+        timing.setdefault("finder_patterns", len(fp))
+        timing.setdefault("triplets", len(triplets))
+        left = [i for i in range(len(fp)) if i not in used
+                and not any(_inside(c.corners, np.array([fp.x[i], fp.y[i]])) for c in found)]
+        if not left:
+            return None
+        want = int(round(6 * float(np.median(fp.module[left])))) | 1
+        want = min(max(want, 15), MAX_WINDOW)
+        if 0.6 * window <= want <= 1.6 * window:
+            return None
+        return want
 
     def _read_triplet(self, grey, dark, fp, t):
         for mirrored in (False, True):
             quad = locate(dark, fp, t, mirrored=mirrored)
-            for binarize in (False, True):
-                res = self._read_quad(grey, quad, binarize)
-                if res is not None:
-                    text, data = res
-                    return QRCode(data=data, text=text, corners=quad.corners, inverted=bool(quad.pol),
-                                  mirrored=mirrored, module_size=quad.module, size=quad.size)
+            # the fourth corner can be misled by perspective or clutter beside the code: other guesses
+            for q in [quad] + [quad.with_fourth(br) for br in quad.alternatives]:
+                for how in ("crop", "grid", "binarized"):
+                    res = self._read_quad(grey, q, how)
+                    if res is not None:
+                        text, data = res
+                        return QRCode(data=data, text=text, corners=q.corners, inverted=bool(q.pol),
+                                      mirrored=mirrored, module_size=q.module, size=q.size)
         return None
 
-    def _read_quad(self, grey, quad: Quad, binarize: bool):
+    def _read_quad(self, grey, quad: Quad, how: str):
+        """ZBar on one rendering of a located code: the homography crop, the crop binarized, or the
+        module grid sampled and re-rendered clean."""
         if not np.all(np.isfinite(quad.corners)) or _area(quad.corners) < 49:
             return None
         try:
-            crop = rectify(grey, quad.corners, quad.size)
+            if how == "grid":
+                crop = render_grid(grey, quad.corners, quad.size, inverted=bool(quad.pol))
+            else:
+                crop = rectify(grey, quad.corners, quad.size, background=0 if quad.pol else 255)
+                if quad.pol:
+                    crop = 255 - crop
+                if how == "binarized":
+                    block = 2 * (3 * PX_PER_MODULE) + 1
+                    crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
         except cv2.error:
             return None
-        if quad.pol:
-            crop = 255 - crop
-        if binarize:
-            block = 2 * (3 * PX_PER_MODULE) + 1
-            crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
         res = self._zbar.read(crop)
         if res is None:
             return None

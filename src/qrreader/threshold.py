@@ -13,9 +13,10 @@ MAX_WINDOW = 255  # window sums stay below 2**24, exact in float32 and int32
 
 
 def auto_window(height: int, width: int, minimum: int = 33) -> int:
-    """Window for an image size: the thesis's 33 px at least, about 1/8 of the shorter side above that,
-    so that large modules (the 3x3 finder centre) still sit inside one window."""
-    w = max(minimum, int(round(min(height, width) / 8.0)))
+    """Window for an image size: the thesis's 33 px at least, 1/16 of the shorter side above that, so
+    that large modules (the 3x3 finder centre) still sit inside one window. (1/16 read more of the zxing
+    photos than 1/8 or 1/32: larger windows lose small blurred modules.)"""
+    w = max(minimum, int(round(min(height, width) / 16.0)))
     w = min(w, MAX_WINDOW)
     return w | 1  # odd
 
