@@ -15,7 +15,7 @@ from .finders import find_patterns
 from .grouping import find_triplets
 from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
-from .rectify import PX_PER_MODULE, rectify, render_grid
+from .rectify import PX_PER_MODULE, QUIET, rectify, render_grid
 from .result import QRCode
 from .threshold import MAX_WINDOW, auto_window, check_window
 from .zbar import ZBar
@@ -35,13 +35,14 @@ class Reader:
     window: threshold window in px (odd, 3..255); None scales it with the image (33 px at least).
     C: threshold offset in grey levels (a pixel is dark below window mean - C).
     tol_module / tol_centre: ratio tolerances in tenths of a module (5: 0.5..1.5, 8: 2.2..3.8).
-    max_candidates: finder triplets tried per frame, best first.
+    max_candidates: finder triplets considered per pass, best first.
+    max_failures: a pass stops after this many triplets that did not decode.
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
                  C: int = 10, tol_module: int = _scan.DEFAULT_TOL_MODULE,
                  tol_centre: int = _scan.DEFAULT_TOL_CENTRE, max_hits_per_line: int = _scan.DEFAULT_MAX_HITS,
-                 max_candidates: int = 25):
+                 max_candidates: int = 100, max_failures: int = 10):
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         self.window = None if window is None else check_window(window)
@@ -50,6 +51,7 @@ class Reader:
         self.tol_centre = int(tol_centre)
         self.max_hits = int(max_hits_per_line)
         self.max_candidates = int(max_candidates)
+        self.max_failures = int(max_failures)
         self.requested_backend = backend
         self._backend = self._make_backend(backend, device)
         self._zbar = ZBar()
@@ -127,13 +129,17 @@ class Reader:
         triplets = find_triplets(fp, self.max_candidates)
         t2 = time.perf_counter()
         used: set = set()
+        failures = 0
         for t in triplets:
+            if failures >= self.max_failures:
+                break   # textures make many triplets that are not codes; real ones sort first
             if {t.tl, t.tr, t.bl} & used:
                 continue
             if any(_inside(c.corners, np.array([fp.x[t.tl], fp.y[t.tl]])) for c in found):
                 continue
             code = self._read_triplet(grey, dark, fp, t)
             if code is None:
+                failures += 1
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                 continue
@@ -156,21 +162,25 @@ class Reader:
         return want
 
     def _read_triplet(self, grey, dark, fp, t):
-        for mirrored in (False, True):
-            quad = locate(dark, fp, t, mirrored=mirrored)
-            # the fourth corner can be misled by perspective or clutter beside the code: other guesses
-            for q in [quad] + [quad.with_fourth(br) for br in quad.alternatives]:
-                for how in ("crop", "grid", "binarized"):
-                    res = self._read_quad(grey, q, how)
-                    if res is not None:
-                        text, data = res
-                        return QRCode(data=data, text=text, corners=q.corners, inverted=bool(q.pol),
-                                      mirrored=mirrored, module_size=q.module, size=q.size)
+        """Try the renderings of a triplet's code, most likely first (measured on the zxing sets: the
+        plain crop of the first quad reads ~95 % of what is read at all). ZBar reads mirrored codes
+        by itself; its corner points then give the code's own corner order and whether it was mirrored."""
+        quad = locate(dark, fp, t)
+        # the fourth corner can be misled by perspective or clutter beside the code: other guesses
+        attempts = [(quad, h) for h in ("crop", "grid", "binarized")]
+        attempts += [(quad.with_fourth(br), h) for br in quad.alternatives for h in ("crop", "binarized")]
+        for q, how in attempts:
+            res = self._read_quad(grey, q, how)
+            if res is not None:
+                text, data, points = res
+                corners, mirrored = _code_order(q, points)
+                return QRCode(data=data, text=text, corners=corners, inverted=bool(q.pol),
+                              mirrored=mirrored, module_size=q.module, size=q.size)
         return None
 
     def _read_quad(self, grey, quad: Quad, how: str):
         """ZBar on one rendering of a located code: the homography crop, the crop binarized, or the
-        module grid sampled and re-rendered clean."""
+        module grid sampled and re-rendered clean. Both put the code's corners at the same crop pixels."""
         if not np.all(np.isfinite(quad.corners)) or _area(quad.corners) < 49:
             return None
         try:
@@ -185,10 +195,27 @@ class Reader:
                     crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
         except cv2.error:
             return None
-        res = self._zbar.read(crop)
-        if res is None:
-            return None
-        return res[0], res[1]
+        return self._zbar.read(crop)
+
+
+def _code_order(quad: Quad, points: np.ndarray):
+    """Our quad's corners in the code's own order (TL, TR, BR, BL), and whether the code is mirrored.
+
+    ZBar reports a QR code's corners as TL, BL, BR, TR of the code, in crop pixels; each is matched to
+    the nearest crop corner of our quad (crop TL, TR, BR, BL = quad corners 0..3). When the match is not
+    a clean permutation, our own order stands."""
+    if points is None or len(points) != 4:
+        return quad.corners, False
+    lo = QUIET * PX_PER_MODULE
+    hi = (QUIET + quad.size) * PX_PER_MODULE
+    crop_corners = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], np.float64)
+    d = np.linalg.norm(points[:, None, :] - crop_corners[None, :, :], axis=2)
+    idx = np.argmin(d, axis=1)                     # ZBar's TL, BL, BR, TR -> our corner index
+    if len(set(idx.tolist())) != 4:
+        return quad.corners, False
+    order = [idx[0], idx[3], idx[2], idx[1]]       # code's TL, TR, BR, BL
+    mirrored = (order[1] - order[0]) % 4 != 1      # ours go clockwise 0,1,2,3; a mirror reverses
+    return quad.corners[order], bool(mirrored)
 
 
 def _area(c: np.ndarray) -> float:
