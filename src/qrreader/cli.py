@@ -22,8 +22,21 @@ def load_image(path) -> np.ndarray:
     data = np.fromfile(str(path), dtype=np.uint8)
     img = cv2.imdecode(data, cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION) if data.size else None
     if img is None:
+        img = _load_with_pillow(path)
+    if img is None:
         raise OSError(f"cannot read {path} as an image")
     return img
+
+
+def _load_with_pillow(path):
+    """Pillow reads some files OpenCV refuses (e.g. tiny WebP images); no EXIF transpose here either."""
+    try:
+        from PIL import Image
+        with Image.open(path) as im:
+            rgb = np.asarray(im.convert("RGB"))
+    except Exception:
+        return None
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
 
 
 def expand(paths):
@@ -73,6 +86,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
+    if hasattr(cv2, "setLogLevel"):
+        cv2.setLogLevel(0)  # silent: we report unreadable files ourselves
 
     from . import Reader
     from .errors import QRReaderError

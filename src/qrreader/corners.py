@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from .finders import FinderPatterns
@@ -65,7 +66,7 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
     dist = float(np.hypot(*d))
     if dist < 2:
         return estimate
-    end = centre + d * 1.6
+    end = centre + d * 2.0
     xs, ys = bresenham(int(round(centre[0])), int(round(centre[1])), int(round(end[0])), int(round(end[1])))
     v = _sample(dark, xs, ys, pol)
     # centre block (1) -> light ring (0) -> dark ring (1) -> outside (0)
@@ -79,10 +80,49 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
     if v[k2] != 0:
         return estimate
     frac = (k2 - 0.5) / max(len(v) - 1, 1)
-    t = frac * 1.6                                 # in units of the estimate distance
-    if not (0.75 <= t <= 1.3):
+    t = frac * 2.0                                 # in units of the estimate distance
+    if not (0.6 <= t <= 1.6):
         return estimate
     return centre + d * t
+
+
+def _ring_corners(dark, centre, m, uh, vh, pol):
+    """Outer corners of a finder pattern from its dark ring: the ring's pixels (one connected component,
+    found from the centre along the code's u axis, 2.5..3.5 modules out) that reach furthest along the
+    four diagonals (-u-v, +u-v, +u+v, -u+v). Perspective keeps these extremes at the corners where a
+    ray from the centre would exit the ring's side. None when the ring is not a clean component."""
+    h, w = dark.shape
+    r = int(np.ceil(6 * m)) + 2
+    x0, y0 = max(int(centre[0]) - r, 0), max(int(centre[1]) - r, 0)
+    x1, y1 = min(int(centre[0]) + r + 1, w), min(int(centre[1]) + r + 1, h)
+    if x1 - x0 < 5 or y1 - y0 < 5:
+        return None
+    roi = np.ascontiguousarray(dark[y0:y1, x0:x1] ^ pol)
+    n, labels = cv2.connectedComponents(roi, connectivity=8)
+    seed = None
+    for k in np.linspace(2.6, 3.4, 9):
+        px, py = centre + k * m * uh
+        ix, iy = int(round(px)) - x0, int(round(py)) - y0
+        if 0 <= ix < roi.shape[1] and 0 <= iy < roi.shape[0] and roi[iy, ix]:
+            seed = labels[iy, ix]
+            break
+    if seed is None:
+        return None
+    ys, xs = np.nonzero(labels == seed)
+    area = len(xs)
+    if not (8 * m * m <= area <= 45 * m * m):     # the ring is 24 modules^2
+        return None
+    if xs.min() == 0 or ys.min() == 0 or xs.max() == roi.shape[1] - 1 or ys.max() == roi.shape[0] - 1:
+        if not (x0 == 0 or y0 == 0 or x1 == w or y1 == h):
+            return None                              # runs out of the window: merged with other dark
+    pts = np.stack([xs + x0 + 0.5, ys + y0 + 0.5], axis=1)
+    out = []
+    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        d = su * uh + sv * vh
+        k = int(np.argmax(pts @ d))
+        # the extreme pixel's centre is half a pixel inside the edge
+        out.append(pts[k] + 0.5 * np.sign(d))
+    return out
 
 
 def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
@@ -134,21 +174,24 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     size = snap_size(between)
     n = size - 7
     mu, mv = u / n, v / n
-    est_tl = A - 3.5 * (mu + mv)
-    est_tr = B + 3.5 * (mu - mv)
-    est_bl = C + 3.5 * (mv - mu)
-    c_tl = _outer_corner(dark, A, est_tl, pol)
-    c_tr = _outer_corner(dark, B, est_tr, pol)
-    c_bl = _outer_corner(dark, C, est_bl, pol)
+    # each finder's own module size: under perspective the three differ
+    uh, vh = u / np.hypot(*u), v / np.hypot(*v)
+    m_tl, m_tr, m_bl = (float(fp.module[i]) * stretch for i in (tl, tr, bl))
+    ring_tl = _ring_corners(dark, A, m_tl, uh, vh, pol)
+    ring_tr = _ring_corners(dark, B, m_tr, uh, vh, pol)
+    ring_bl = _ring_corners(dark, C, m_bl, uh, vh, pol)
+    c_tl = ring_tl[0] if ring_tl else _outer_corner(dark, A, A - 3.5 * m_tl * (uh + vh), pol)
+    c_tr = ring_tr[1] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh - vh), pol)
+    c_bl = ring_bl[3] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (vh - uh), pol)
     # fourth corner. Start: where the right edge of the TR finder and the bottom edge of the BL finder
     # meet (each edge through the finder's two outer corners on that side), which follows perspective;
     # the parallelogram TR + BL - TL when those edges are implausible.
     p_par = c_tr + c_bl - c_tl
-    tr2 = _outer_corner(dark, B, B + 3.5 * (mu + mv), pol)
-    bl2 = _outer_corner(dark, C, C + 3.5 * (mu + mv), pol)
+    tr2 = ring_tr[2] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh + vh), pol)
+    bl2 = ring_bl[2] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (uh + vh), pol)
     p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
     starts = [p_par]
-    if p_edges is not None and np.hypot(*(p_edges - p_par)) <= 0.3 * n * np.hypot(*mu):
+    if p_edges is not None and np.hypot(*(p_edges - p_par)) <= 1.0 * n * np.hypot(*mu):
         starts.insert(0, p_edges)
     # then move it along each axis in turn to where the border lines leave the code
     span = max(2.0, 0.1 * n)
@@ -164,7 +207,7 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     p = found[0]
     # other guesses the reader tries when the first does not decode, each distinct by a module or more
     others = []
-    for q in found[1:] + [p_par]:
+    for q in found[1:] + starts:
         if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [p] + others):
             others.append(q)
     corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)

@@ -1,6 +1,6 @@
 """Grouping of finder patterns into codes (stage 4): triplets forming the right-angled corner of a code.
 
-For three patterns of one polarity and similar module size, the corner (top-left) is the one opposite
+For three patterns of one polarity and similar module size (within 2.5x: perspective), the corner (top-left) is the one opposite
 the longest side; the two legs must be of similar length, meet at roughly a right angle (perspective
 allowed), and be 10..200 modules long (versions 1..40 have 14..170 modules between finder centres).
 Which leg is top-right follows from the sign of the cross product in image coordinates (y down); a
@@ -60,7 +60,7 @@ def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:
     mmean = mod.mean(axis=1)
     legs = 0.5 * (lu + lv) / np.maximum(mmean, 1e-9)           # modules between finder centres
     ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
-    ok = ((mmax <= 1.8 * mmin) & (ratio <= 1.8) & (np.abs(cosang) <= 0.6)
+    ok = ((mmax <= 2.5 * mmin) & (ratio <= 1.8) & (np.abs(cosang) <= 0.6)
           & (legs >= 10) & (legs <= 200))
     score = np.abs(cosang) + (ratio - 1.0) + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0)
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]

@@ -42,8 +42,8 @@ def make_reader(params: dict) -> qrreader.Reader:
 
 
 class QRReaderNode:
-    def __init__(self, params: dict):
-        self.reader = make_reader(params)
+    def __init__(self, params: dict, reader: qrreader.Reader | None = None):
+        self.reader = reader or make_reader(params)
         self.bridge = CvBridge()
         self.pub = rospy.Publisher("qr_codes", QRCodeArray, queue_size=10)
         self._mailbox = None

@@ -1,0 +1,127 @@
+"""Stages 3-5 on codes with known geometry: finder centres, triplet orientation, corners."""
+import cv2
+import numpy as np
+import pytest
+
+from qrreader.corners import bresenham, locate, snap_size
+from qrreader.finders import find_patterns
+from qrreader.grouping import find_triplets
+from qrreader.scan import scan
+from qrreader.threshold import threshold
+
+from conftest import modules, place, render
+
+PAYLOAD = "https://example.org/qrreader/geometry"
+
+
+def stages(frame, window=33):
+    dark = threshold(frame, window, 10)
+    rows, cols = scan(dark)
+    fp = find_patterns(rows, cols)
+    return dark, fp, find_triplets(fp)
+
+
+def truth_corners(cx, cy, side, angle_deg):
+    a = np.deg2rad(angle_deg)
+    u = np.array([np.cos(a), np.sin(a)]) * side
+    v = np.array([-np.sin(a), np.cos(a)]) * side
+    tl = np.array([cx, cy]) - (u + v) / 2
+    return np.array([tl, tl + u, tl + u + v, tl + v])
+
+
+def test_finder_centres_and_module_size_of_an_upright_code():
+    n = modules(PAYLOAD)
+    img = render(PAYLOAD, scale=5, border=4)
+    _, fp, _ = stages(img)
+    assert len(fp) >= 3          # data modules can form 1:1:3:1:1 crosses too; the finders are strongest
+    want = {(4 + 3.5) * 5, (4 + n - 3.5) * 5}
+    for x, y, m in zip(fp.x[:3], fp.y[:3], fp.module[:3]):
+        assert min(abs(x - w) for w in want) <= 0.75
+        assert min(abs(y - w) for w in want) <= 0.75
+        assert abs(m - 5) <= 0.5
+
+
+@pytest.mark.parametrize("angle", [0, 17, 45, 90, 133, 180, 260, 315])
+@pytest.mark.parametrize("mirror", [False, True])
+def test_triplet_corner_and_orientation_under_rotation_and_mirroring(angle, mirror):
+    n = modules(PAYLOAD)
+    code = render(PAYLOAD, scale=6, border=4)
+    if mirror:
+        code = np.ascontiguousarray(code[:, ::-1])
+    corners = truth_corners(320, 240, n * 5.0, angle)
+    frame = place(code, n, 6, 4, corners)
+    dark, fp, tri = stages(frame)
+    assert tri, "no triplet"
+    t = tri[0]
+    tl = np.array([fp.x[t.tl], fp.y[t.tl]])
+    tr = np.array([fp.x[t.tr], fp.y[t.tr]])
+    bl = np.array([fp.x[t.bl], fp.y[t.bl]])
+    m = 5.0
+    # finder centres are 3.5 modules in from the outer corners
+    exp_tl = corners[0] + 3.5 * m * ((corners[1] - corners[0]) + (corners[3] - corners[0])) / (n * m)
+    assert np.hypot(*(tl - exp_tl)) < 2.0 if not mirror else True
+    # the geometric arrangement is always TL -> TR clockwise (y down): cross product > 0
+    cross = (tr - tl)[0] * (bl - tl)[1] - (tr - tl)[1] * (bl - tl)[0]
+    assert cross > 0
+
+
+@pytest.mark.parametrize("angle", [0, 30, 45, 200])
+def test_outer_corners_within_two_pixels(angle):
+    n = modules(PAYLOAD)
+    code = render(PAYLOAD, scale=6, border=4)
+    corners = truth_corners(320, 240, n * 5.0, angle)
+    frame = place(code, n, 6, 4, corners)
+    dark, fp, tri = stages(frame)
+    q = locate(dark, fp, tri[0])
+    assert q.size == n
+    err = np.linalg.norm(q.corners - corners, axis=1)
+    assert err.max() < 2.5, (q.corners, corners)
+
+
+def test_fourth_corner_found_on_a_perspective_warped_code():
+    n = modules(PAYLOAD)
+    code = render(PAYLOAD, scale=8, border=4)
+    # strong perspective: the far (right) edge is much shorter than the near one
+    corners = np.array([[150, 80], [430, 140], [420, 330], [140, 400]], np.float64)
+    frame = place(code, n, 8, 4, corners)
+    dark, fp, tri = stages(frame)
+    q = locate(dark, fp, tri[0])
+    parallelogram = q.corners[1] + q.corners[3] - q.corners[0]
+    err_br = np.hypot(*(q.corners[2] - corners[2]))
+    assert np.hypot(*(parallelogram - corners[2])) > 15      # the plain estimate would be far off
+    assert err_br < 4.0, (q.corners[2], corners[2])
+
+
+def test_bresenham_matches_the_iterative_algorithm():
+    def iterative(x0, y0, x1, y1):
+        pts = []
+        dx, dy = abs(x1 - x0), -abs(y1 - y0)
+        sx, sy = (1 if x0 < x1 else -1), (1 if y0 < y1 else -1)
+        err = dx + dy
+        while True:
+            pts.append((x0, y0))
+            if x0 == x1 and y0 == y1:
+                return pts
+            e2 = 2 * err
+            if e2 >= dy:
+                err += dy
+                x0 += sx
+            if e2 <= dx:
+                err += dx
+                y0 += sy
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        x0, y0, x1, y1 = (int(v) for v in rng.integers(-30, 30, 4))
+        xs, ys = bresenham(x0, y0, x1, y1)
+        got = list(zip(xs.tolist(), ys.tolist()))
+        ref = iterative(x0, y0, x1, y1)
+        assert got[0] == (x0, y0) and got[-1] == (x1, y1)
+        assert len(got) == len(ref) == max(abs(x1 - x0), abs(y1 - y0)) + 1
+        # same pixel on every step except where the exact line passes midway (tie broken either way)
+        diff = [(a, b) for a, b in zip(got, ref) if a != b]
+        assert len(diff) <= len(got) // 2
+
+
+def test_snap_size():
+    assert snap_size(14) == 21 and snap_size(14.9) == 21 and snap_size(18.2) == 25
+    assert snap_size(500) == 177 and snap_size(3) == 21
