@@ -1,0 +1,149 @@
+"""Fixtures for the node tests: a real roscore on a free port, this process as a rospy node, and the
+qrreader node started as a real process (the devel-space relay, through rosrun).
+
+Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash` (test.sh does).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+try:
+    import rosgraph
+    import rospy
+    from qrreader.msg import QRCodeArray
+except ImportError as exc:  # not under the venv + ws/devel environment
+    raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """SIGINT to the process group (roscore's children too), SIGKILL when it lingers."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    except ProcessLookupError:
+        pass
+
+
+@pytest.fixture(scope="session")
+def roscore(tmp_path_factory):
+    port = _free_port()
+    uri = f"http://127.0.0.1:{port}"
+    ros_home = tmp_path_factory.mktemp("ros_home")
+    os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1", ROS_HOME=str(ros_home))
+    os.environ.pop("ROS_HOSTNAME", None)
+    log = open(ros_home / "roscore.log", "w")
+    proc = subprocess.Popen(["roscore", "-p", str(port)], stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    deadline = time.monotonic() + 30
+    while not rosgraph.is_master_online(uri):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            _stop(proc)
+            raise RuntimeError(f"roscore did not come up: {(ros_home / 'roscore.log').read_text()}")
+        time.sleep(0.1)
+    yield uri
+    _stop(proc)
+    log.close()
+
+
+@pytest.fixture(scope="session")
+def ros_node(roscore):
+    rospy.init_node("test_qrreader", anonymous=True, disable_signals=True)
+    yield
+    rospy.signal_shutdown("tests done")
+
+
+class NodeProcess:
+    """A qrreader node in its own process, fed on `<ns>/image` and read on `<ns>/qr_codes`."""
+
+    def __init__(self, ns: str, log_path: Path, compressed: bool, params: dict):
+        from sensor_msgs.msg import CompressedImage, Image
+
+        self.ns, self.log_path = ns, log_path
+        args = [f"__name:=qrreader{ns.replace('/', '_')}", f"image:={ns}/image", f"qr_codes:={ns}/qr_codes",
+                f"_compressed:={str(compressed).lower()}"] + [f"_{k}:={v}" for k, v in params.items()]
+        self._log = open(log_path, "w")
+        self.proc = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", *args], stdout=self._log,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
+        self.arrays: dict = {}  # (secs, nsecs) -> [QRCodeArray, ...]
+        self._cond = threading.Condition()
+        topic = f"{ns}/image/compressed" if compressed else f"{ns}/image"
+        self.pub = rospy.Publisher(topic, CompressedImage if compressed else Image, queue_size=100)
+        self.sub = rospy.Subscriber(f"{ns}/qr_codes", QRCodeArray, self._on_array, queue_size=1000)
+        deadline = time.monotonic() + 60
+        while self.pub.get_num_connections() == 0 or self.sub.get_num_connections() == 0:
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"qrreader node {ns} did not connect:\n{self.log()}")
+            time.sleep(0.05)
+
+    def _on_array(self, msg):
+        with self._cond:
+            self.arrays.setdefault((msg.header.stamp.secs, msg.header.stamp.nsecs), []).append(msg)
+            self._cond.notify_all()
+
+    def wait_for(self, stamp, timeout: float = 20.0):
+        """The first QRCodeArray with this header stamp, or None after timeout seconds."""
+        key = (stamp.secs, stamp.nsecs)
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while key not in self.arrays:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self._cond.wait(left)
+            return self.arrays[key][0]
+
+    def send(self, msg, timeout: float = 20.0):
+        self.pub.publish(msg)
+        return self.wait_for(msg.header.stamp, timeout)
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self):
+        self.sub.unregister()
+        self.pub.unregister()
+        _stop(self.proc)
+        self._log.close()
+
+
+@pytest.fixture(scope="module")
+def raw_node(ros_node, tmp_path_factory):
+    node = NodeProcess("/raw", tmp_path_factory.mktemp("raw") / "node.log", compressed=False,
+                       params={"stats_period": 1.0})
+    yield node
+    node.stop()
+
+
+@pytest.fixture(scope="module")
+def compressed_node(ros_node, tmp_path_factory):
+    node = NodeProcess("/cmp", tmp_path_factory.mktemp("cmp") / "node.log", compressed=True, params={})
+    yield node
+    node.stop()
+
+
+def pytest_configure(config):
+    # Debian's cv_bridge and rospy use APIs NumPy / threading deprecated; not ours to fix.
+    config.addinivalue_line("filterwarnings", "ignore:tostring:DeprecationWarning")
+    config.addinivalue_line("filterwarnings", "ignore:notifyAll:DeprecationWarning")

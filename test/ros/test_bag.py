@@ -1,0 +1,53 @@
+"""qrreader-make-bag writes bags that ROS's own rosbag API reads: pixels, encodings, topics, stamps."""
+import cv2
+import numpy as np
+import rosbag
+from cv_bridge import CvBridge
+
+from qrreader.ros import bag
+
+BRIDGE = CvBridge()
+
+
+def test_images_to_bag_and_back(tmp_path):
+    rng = np.random.default_rng(1)
+    frames = [rng.integers(0, 256, (48, 64, 3), dtype=np.uint8) for _ in range(3)]
+    paths = []
+    for i, f in enumerate(frames):
+        paths.append(tmp_path / f"{i:02d}.png")
+        cv2.imwrite(str(paths[-1]), f)
+    out = tmp_path / "out.bag"
+    assert bag.main([str(tmp_path), "-o", str(out), "--rate", "4", "--topic", "/cam/image_raw",
+                     "--frame-id", "cam"]) == 0
+    msgs = list(rosbag.Bag(str(out)).read_messages())
+    assert [t for t, _, _ in msgs] == ["/cam/image_raw"] * 3
+    for i, ((_, m, t), f) in enumerate(zip(msgs, frames)):
+        assert m._type == "sensor_msgs/Image" and m.encoding == "bgr8" and m.header.frame_id == "cam"
+        assert m.header.stamp.to_sec() == 1.0 + i / 4 and t == m.header.stamp
+        assert np.array_equal(BRIDGE.imgmsg_to_cv2(m, "passthrough"), f)
+
+
+def test_mono_and_compressed(tmp_path):
+    frame = np.random.default_rng(2).integers(0, 256, (40, 30, 3), dtype=np.uint8)
+    cv2.imwrite(str(tmp_path / "a.png"), frame)
+    out = tmp_path / "mono.bag"
+    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--mono"]) == 0
+    (_, m, _), = rosbag.Bag(str(out)).read_messages()
+    assert m.encoding == "mono8"
+    assert np.array_equal(BRIDGE.imgmsg_to_cv2(m), cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+    out = tmp_path / "png.bag"
+    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--compressed", "--format", "png"]) == 0
+    (topic, m, _), = rosbag.Bag(str(out)).read_messages()
+    assert topic == "/camera/image_raw/compressed" and m.format == "png"
+    assert np.array_equal(BRIDGE.compressed_imgmsg_to_cv2(m), frame)
+
+
+def test_video_frames(tmp_path):
+    path = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (64, 48))
+    for i in range(5):
+        writer.write(np.full((48, 64, 3), 40 * i, np.uint8))
+    writer.release()
+    out = tmp_path / "video.bag"
+    assert bag.main([str(path), "-o", str(out), "--rate", "10"]) == 0
+    assert rosbag.Bag(str(out)).get_message_count() == 5
