@@ -13,10 +13,11 @@ MAX_WINDOW = 255  # window sums stay below 2**24, exact in float32 and int32
 
 
 def auto_window(height: int, width: int, minimum: int = 33) -> int:
-    """Window for an image size: the thesis's 33 px at least, 1/16 of the shorter side above that, so
-    that large modules (the 3x3 finder centre) still sit inside one window. (1/16 read more of the zxing
-    photos than 1/8 or 1/32: larger windows lose small blurred modules.)"""
-    w = max(minimum, int(round(min(height, width) / 16.0)))
+    """Window for an image size: the thesis's 33 px at least, 1/12 of the shorter side above that, so
+    that large modules (the 3x3 finder centre) still sit inside one window. Measured on the zxing sets and
+    generated perspective codes: 1/8 loses small blurred modules, 1/16 large ones; the reader's second
+    pass with a window fitted to left-over finder patterns covers both ends."""
+    w = max(minimum, int(round(min(height, width) / 12.0)))
     w = min(w, MAX_WINDOW)
     return w | 1  # odd
 

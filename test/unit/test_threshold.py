@@ -33,8 +33,9 @@ def test_dark_square_on_light_is_dark_and_flat_is_light():
 
 
 def test_window_rules():
-    assert auto_window(480, 640) == 33
-    assert auto_window(1080, 1920) == 69          # 1080 / 16, odd
+    assert auto_window(300, 400) == 33
+    assert auto_window(480, 640) == 41
+    assert auto_window(1080, 1920) == 91          # 1080 / 12, odd
     assert auto_window(100000, 100000) == 255
     assert check_window(33) == 33
     for bad in (2, 4, 1, 257):

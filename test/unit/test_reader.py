@@ -1,0 +1,138 @@
+"""The public API end to end on generated frames: types, errors, payloads, polarity, mirroring, several codes."""
+import cv2
+import numpy as np
+import pytest
+
+import qrreader
+
+from conftest import modules, place, render
+
+
+def test_decode_returns_text_bytes_and_corners_in_code_order(numpy_reader):
+    img = render("hello qrreader", scale=6, border=4)
+    n = modules("hello qrreader")
+    (c,) = numpy_reader.decode(img)
+    assert c.text == "hello qrreader" and c.data == b"hello qrreader"
+    lo, hi = 4 * 6, (4 + n) * 6
+    want = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], float)
+    assert c.corners.shape == (4, 2) and c.corners.dtype == np.float64
+    assert np.abs(c.corners - want).max() <= 2.0
+    assert not c.inverted and not c.mirrored
+    assert c.version == (n - 17) // 4
+    assert np.abs(c.center - want.mean(axis=0)).max() <= 2.0
+
+
+@pytest.mark.parametrize("k", [0, 1, 2, 3])
+@pytest.mark.parametrize("mirror", [False, True])
+def test_corner_order_follows_the_code_under_rotation_and_mirroring(numpy_reader, k, mirror):
+    img = render("orientation", scale=6, border=4)
+    n = modules("orientation")
+    lo, hi = 4 * 6, (4 + n) * 6
+    truth = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], float)
+    side = img.shape[0] - 1
+    pts = truth.copy()
+    out = img
+    for _ in range(k):                     # np.rot90: (x, y) -> (y, side - x)
+        out = np.rot90(out)
+        pts = np.stack([pts[:, 1], side - pts[:, 0]], axis=1)
+    if mirror:
+        out = out[:, ::-1]
+        pts = np.stack([side - pts[:, 0], pts[:, 1]], axis=1)
+    (c,) = numpy_reader.decode(np.ascontiguousarray(out))
+    assert c.mirrored == mirror
+    assert np.abs(c.corners - pts).max() <= 2.5, (c.corners, pts)
+
+
+def test_inverted_code(numpy_reader):
+    img = 255 - render("light on dark", scale=5, border=4)
+    (c,) = numpy_reader.decode(img)
+    assert c.text == "light on dark" and c.inverted
+
+
+def test_several_codes_in_one_frame_and_bgr_bgra_input(numpy_reader):
+    frame = np.full((480, 900), 235, np.uint8)
+    texts = [f"code number {i}" for i in range(4)]
+    for i, t in enumerate(texts):
+        c = render(t, scale=4, border=2)
+        y, x = 40 + (i // 2) * 220, 40 + (i % 2) * 430
+        frame[y:y + c.shape[0], x:x + c.shape[1]] = c
+    for img in (frame, cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR), cv2.cvtColor(frame, cv2.COLOR_GRAY2BGRA),
+                frame[:, :, None]):
+        assert sorted(c.text for c in numpy_reader.decode(img)) == texts
+
+
+def test_binary_and_invalid_utf8_payload_kept_exactly(numpy_reader):
+    payload = bytes(range(256))[::7] + b"\xff\xfe\x00\x80"
+    img = render(payload, scale=4, border=4)
+    (c,) = numpy_reader.decode(img)
+    assert c.data == payload
+    assert isinstance(c.text, str) and c.text        # text never raises
+
+
+def test_utf8_payload(numpy_reader):
+    s = "Příliš žluťoučký kůň — 日本語 ✓"
+    (c,) = numpy_reader.decode(render(s, scale=4, border=4))
+    assert c.text == s and c.data == s.encode("utf-8")
+
+
+def test_perspective_and_noise(numpy_reader):
+    n = modules("perspective and noise")
+    code = render("perspective and noise", scale=8, border=4)
+    corners = [[150, 80], [430, 140], [420, 330], [140, 400]]
+    frame = place(code, n, 8, 4, corners, noise=8)
+    (c,) = numpy_reader.decode(frame)
+    assert c.text == "perspective and noise"
+    assert np.abs(c.corners - np.array(corners)).max() <= 4
+
+
+@pytest.mark.parametrize("frame", [
+    np.zeros((480, 640), np.uint8),
+    np.full((480, 640), 255, np.uint8),
+    np.random.default_rng(0).integers(0, 256, (480, 640), dtype=np.uint8),
+    (np.indices((480, 640)).sum(axis=0) // 8 % 2 * 255).astype(np.uint8),    # checkerboard
+    np.zeros((1, 1), np.uint8),
+    np.zeros((1, 500), np.uint8),
+])
+def test_frames_without_codes_give_nothing(numpy_reader, frame):
+    assert numpy_reader.decode(frame) == []
+
+
+@pytest.mark.parametrize("bad", [
+    np.zeros((10, 10), np.float32),
+    np.zeros((10, 10), np.uint16),
+    np.zeros((10, 10, 2), np.uint8),
+    np.zeros((10,), np.uint8),
+    np.zeros((0, 10), np.uint8),
+    [[0, 1], [1, 0]],
+    "image.png",
+])
+def test_bad_input_raises_a_typed_error(numpy_reader, bad):
+    with pytest.raises(qrreader.ImageFormatError) as e:
+        numpy_reader.decode(bad)
+    assert isinstance(e.value, ValueError) and "expected" in str(e.value) or "empty" in str(e.value)
+
+
+def test_bad_parameters():
+    with pytest.raises(ValueError):
+        qrreader.Reader(backend="cuda")
+    with pytest.raises(ValueError):
+        qrreader.Reader(backend="numpy", window=32)
+
+
+def test_module_level_decode_and_backends_agree(opencl_reader, numpy_reader):
+    img = render("module level", scale=5)
+    assert [c.text for c in qrreader.decode(img)] == ["module level"]
+    assert opencl_reader.backend_name == "opencl" and numpy_reader.backend_name == "numpy"
+    a, b = opencl_reader.decode(img), numpy_reader.decode(img)
+    assert [(c.text, c.corners.tolist()) for c in a] == [(c.text, c.corners.tolist()) for c in b]
+
+
+def test_non_contiguous_input(numpy_reader):
+    img = render("strided view", scale=5, border=4)
+    big = np.full((img.shape[0] * 2, img.shape[1] * 2), 255, np.uint8)
+    big[::2, ::2] = img
+    big[1::2, :] = big[::2, :]
+    big[:, 1::2] = big[:, ::2]
+    view = big[::2, ::2]                    # a strided view, not contiguous
+    assert not view.flags["C_CONTIGUOUS"]
+    assert [c.text for c in numpy_reader.decode(view)] == ["strided view"]

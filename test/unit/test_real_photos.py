@@ -1,0 +1,57 @@
+"""Real photos (Apache-2.0 zxing images in test/data): every rotation, both backends identical, no false codes."""
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from qrreader.cli import load_image
+
+from conftest import DATA
+
+CASES = json.loads((DATA / "zxing" / "expected.json").read_text())
+ROTATIONS = {0: None, 90: cv2.ROTATE_90_CLOCKWISE, 180: cv2.ROTATE_180, 270: cv2.ROTATE_90_COUNTERCLOCKWISE}
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c["file"] for c in CASES])
+def test_reads_every_expected_text_at_every_rotation(numpy_reader, case):
+    img0 = load_image(DATA / "zxing" / case["file"])
+    for angle, code in ROTATIONS.items():
+        img = img0 if code is None else cv2.rotate(img0, code)
+        got = [c.text for c in numpy_reader.decode(img)]
+        for text in case["expected_texts"]:
+            assert text in got, f"{case['file']} at {angle} deg: missing {text!r}, got {got!r}"
+        assert len(got) == len(case["expected_texts"]), f"extra codes at {angle} deg: {got!r}"
+
+
+def test_multi_code_sheet_reads_all_four(numpy_reader):
+    case = next(c for c in CASES if c["file"] == "multi-qrcode-1_1.png")
+    got = sorted(c.text for c in numpy_reader.decode(load_image(DATA / "zxing" / case["file"])))
+    assert got == sorted(case["expected_texts"]) and len(got) == 4
+
+
+def test_inverted_photo(numpy_reader):
+    case = CASES[0]
+    img = 255 - load_image(DATA / "zxing" / case["file"])
+    codes = numpy_reader.decode(img)
+    assert [c.text for c in codes] == case["expected_texts"] and codes[0].inverted
+
+
+def test_mirrored_photo(numpy_reader):
+    case = CASES[0]
+    img = np.ascontiguousarray(load_image(DATA / "zxing" / case["file"])[:, ::-1])
+    codes = numpy_reader.decode(img)
+    assert [c.text for c in codes] == case["expected_texts"] and codes[0].mirrored
+
+
+@pytest.mark.parametrize("path", sorted((DATA / "falsepositives").iterdir()), ids=lambda p: p.name)
+def test_false_positive_images_give_no_code(numpy_reader, path):
+    assert numpy_reader.decode(load_image(path)) == []
+
+
+def test_backends_give_identical_results_on_every_test_photo(numpy_reader, opencl_reader):
+    for case in CASES:
+        img = load_image(DATA / "zxing" / case["file"])
+        a = [(c.text, c.data, c.corners.tolist(), c.inverted) for c in numpy_reader.decode(img)]
+        b = [(c.text, c.data, c.corners.tolist(), c.inverted) for c in opencl_reader.decode(img)]
+        assert a == b, case["file"]
