@@ -1,22 +1,25 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(qrreader)
+# catkin_lint: the node is called qrreader_node on purpose (its name in roslaunch/rosrun), and demo.sh,
+# test.sh and tools/ are repository scripts, not part of the installed package.
+#catkin_lint: ignore literal_project_name uninstalled_script
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs geometry_msgs)
+find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
 
 # The Python package src/qrreader (library + qrreader.ros), from the same setup.py pip uses.
 catkin_python_setup()
 
 add_message_files(FILES QRCode.msg QRCodeArray.msg)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs)
+catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
 
 # Devel-space relays and installed copies carry the configured interpreter (the .venv's), not
 # whatever python3 comes first on PATH.
 catkin_install_python(PROGRAMS scripts/qrreader_node scripts/qrreader_print
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # The library looks for its OpenCL sources in <prefix>/share/qrreader/kernels when installed.
 install(DIRECTORY kernels/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/kernels
   FILES_MATCHING PATTERN "*.cl")
