@@ -19,6 +19,10 @@ if [ -d test/ros ] || [ -d test/rostest ]; then
     echo "== node tests (pytest with a real roscore)"
     $py -m pytest -q test/ros || status=1
   fi
+  if command -v catkin_lint >/dev/null; then
+    echo "== catkin_lint -W2 --strict"
+    catkin_lint -W2 --strict -q ws/src/qrreader || status=1
+  fi
   if [ -d test/rostest ]; then
     echo "== rostest"
     for t in test/rostest/*.test; do
