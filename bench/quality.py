@@ -541,8 +541,9 @@ def chart(rows, meta, path):
                       else "% found / passed")
         ax.set_title(f"{ds_name} (0°)", fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    axes[0, 0].legend(fontsize=8, ncol=len(names), loc="upper right")
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, ncol=len(names), loc="upper center", frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_size_inches()[1]))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return True
