@@ -49,4 +49,4 @@ def main(argv=None):
         if timeout > 0 and now - start > timeout:
             break
         rate.sleep()
-    print(f"qrreader_print: {seen['codes']} codes in {seen['frames']} frames", flush=True)
+    print(f"qrreader_print: {seen['codes']} codes in {seen['frames']} frames; exiting", flush=True)
