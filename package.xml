@@ -26,11 +26,14 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>libzbar0</exec_depend>
-  <!-- launch/demo.launch replays a bag -->
+  <!-- launch files; demo.launch replays a bag -->
+  <exec_depend>roslaunch</exec_depend>
   <exec_depend>rosbag</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>rosgraph</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
+  <!-- and segno from PyPI (requirements-dev.txt) -->
 </package>
