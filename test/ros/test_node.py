@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import itertools
+import subprocess
 import time
 
 import cv2
@@ -215,3 +216,11 @@ def test_compressed_garbage_is_skipped(compressed_node):
     assert_one_code(compressed_node.send(good), good, "after garbage", corners, scale=6)
     assert compressed_node.wait_for(bad.header.stamp, timeout=0.5) is None
     assert compressed_node.proc.poll() is None
+
+
+def test_unusable_backend_stops_the_node_with_a_message(ros_node, tmp_path):
+    """A device that does not exist: the node must exit non-zero and say why, not hang without output."""
+    proc = subprocess.run(["rosrun", "qrreader", "qrreader_node", "__name:=qrreader_bad", "_backend:=opencl",
+                           "_device:=no-such-opencl-device"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    assert "qrreader:" in proc.stderr + proc.stdout and "no-such-opencl-device" in proc.stderr + proc.stdout
