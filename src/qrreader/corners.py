@@ -116,13 +116,42 @@ def _ring_corners(dark, centre, m, uh, vh, pol):
         if not (x0 == 0 or y0 == 0 or x1 == w or y1 == h):
             return None                              # runs out of the window: merged with other dark
     pts = np.stack([xs + x0 + 0.5, ys + y0 + 0.5], axis=1)
-    out = []
+    rough = []
     for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
         d = su * uh + sv * vh
         k = int(np.argmax(pts @ d))
-        # the extreme pixel's centre is half a pixel inside the edge
-        out.append(pts[k] + 0.5 * np.sign(d))
-    return out
+        rough.append(pts[k] + 0.5 * np.sign(d))   # the extreme pixel's centre is half a pixel inside
+    # refine: a straight line through the ring's outer boundary along each side (its middle part, between
+    # the rough corners); the corners are where adjacent sides meet: sub-pixel, and true to the finder's
+    # own edges under perspective and rotation
+    mask = (labels == seed).astype(np.uint8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        return rough, None
+    b = max(contours, key=len).reshape(-1, 2).astype(np.float64) + np.array([x0 + 0.5, y0 + 0.5])
+    sides = []
+    for k in range(4):                               # top (TL-TR), right (TR-BR), bottom (BR-BL), left
+        p0, p1 = rough[k], rough[(k + 1) % 4]
+        seg = p1 - p0
+        length = float(np.hypot(*seg))
+        if length < 3:
+            return rough, None
+        tan = seg / length
+        nrm = np.array([tan[1], -tan[0]])            # outward for the clockwise order TL, TR, BR, BL
+        rel = b - p0
+        t = rel @ tan
+        dist = np.abs(rel @ nrm)
+        mid = b[(t >= 0.2 * length) & (t <= 0.8 * length) & (dist <= max(1.5, 0.35 * m))]
+        if len(mid) < 3:
+            return rough, None
+        vx, vy, px, py = cv2.fitLine(mid.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01).ravel()
+        # boundary pixel centres lie half a pixel inside the edge
+        sides.append((np.array([px, py], np.float64) + 0.5 * nrm, np.array([vx, vy], np.float64)))
+    out = [_intersect(*sides[3], *sides[0]), _intersect(*sides[0], *sides[1]),
+           _intersect(*sides[1], *sides[2]), _intersect(*sides[2], *sides[3])]
+    if any(o is None or np.hypot(*(o - r)) > max(2.0, 0.7 * m) for o, r in zip(out, rough)):
+        return rough, None
+    return out, sides
 
 
 def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
@@ -180,16 +209,19 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     ring_tl = _ring_corners(dark, A, m_tl, uh, vh, pol)
     ring_tr = _ring_corners(dark, B, m_tr, uh, vh, pol)
     ring_bl = _ring_corners(dark, C, m_bl, uh, vh, pol)
-    c_tl = ring_tl[0] if ring_tl else _outer_corner(dark, A, A - 3.5 * m_tl * (uh + vh), pol)
-    c_tr = ring_tr[1] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh - vh), pol)
-    c_bl = ring_bl[3] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (vh - uh), pol)
+    c_tl = ring_tl[0][0] if ring_tl else _outer_corner(dark, A, A - 3.5 * m_tl * (uh + vh), pol)
+    c_tr = ring_tr[0][1] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh - vh), pol)
+    c_bl = ring_bl[0][3] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (vh - uh), pol)
     # fourth corner. Start: where the right edge of the TR finder and the bottom edge of the BL finder
-    # meet (each edge through the finder's two outer corners on that side), which follows perspective;
-    # the parallelogram TR + BL - TL when those edges are implausible.
+    # meet, which follows perspective; the parallelogram TR + BL - TL when those edges are implausible.
     p_par = c_tr + c_bl - c_tl
-    tr2 = ring_tr[2] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh + vh), pol)
-    bl2 = ring_bl[2] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (uh + vh), pol)
-    p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
+    if ring_tr and ring_tr[1] and ring_bl and ring_bl[1]:
+        right, bottom = ring_tr[1][1], ring_bl[1][2]
+        p_edges = _intersect(right[0], right[1], bottom[0], bottom[1])
+    else:
+        tr2 = ring_tr[0][2] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh + vh), pol)
+        bl2 = ring_bl[0][2] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (uh + vh), pol)
+        p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
     starts = [p_par]
     if p_edges is not None and np.hypot(*(p_edges - p_par)) <= 1.0 * n * np.hypot(*mu):
         starts.insert(0, p_edges)
@@ -204,10 +236,12 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
         p = p + b * mv
         a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
         found.append(p + a * mu)
-    p = found[0]
-    # other guesses the reader tries when the first does not decode, each distinct by a module or more
+    # the edge intersection itself comes first when there is one: on a flat code it is exact, while the
+    # search can be pulled in by a sparse last row or column; the searched positions are the next guesses
+    cands = ([p_edges] if len(starts) == 2 else []) + found + [p_par]
+    p = cands[0]
     others = []
-    for q in found[1:] + starts:
+    for q in cands[1:]:
         if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [p] + others):
             others.append(q)
     corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)
