@@ -27,6 +27,37 @@ ZBAR_CFG_BINARY = 4      # zbar >= 0.23: return the raw payload bytes (Debian 12
 _FOURCC_Y800 = 0x30303859
 
 
+def _japanese_run(text: str, n: int = 2) -> bool:
+    """True when text has n consecutive kana / kanji / half-width katakana characters."""
+    run = 0
+    for ch in text:
+        o = ord(ch)
+        jp = 0x3040 <= o <= 0x30FF or 0x4E00 <= o <= 0x9FFF or 0xFF61 <= o <= 0xFF9F
+        run = run + 1 if jp else 0
+        if run >= n:
+            return True
+    return False
+
+
+def payload_text(data: bytes, zbar_text: str) -> str:
+    """Text of a payload without an exception, whatever its bytes.
+
+    ZBar's own guess reads valid UTF-8 as Shift-JIS and half-width katakana as kanji (seen on the
+    zxing sets), so: valid UTF-8 is UTF-8; bytes that are valid Shift-JIS (cp932) and read as Japanese
+    are Shift-JIS; anything else keeps ZBar's conversion, which also applies ECI designators."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        pass
+    try:
+        sj = data.decode("cp932")
+    except UnicodeDecodeError:
+        sj = None
+    if sj is not None and _japanese_run(sj):
+        return sj
+    return zbar_text
+
+
 @dataclass
 class Symbol:
     data: bytes
@@ -89,7 +120,6 @@ class ZBar:
             return float(np.hypot(*(s.points.mean(axis=0) - c))) if len(s.points) else 0.0
 
         best = min(syms, key=dist)
-        text = best.data.decode("utf-8", errors="replace")
         raw = self._scan(self._binary, crop)
         data = min(raw, key=dist).data if raw else best.data
-        return text, data, best.points
+        return payload_text(data, best.data.decode("utf-8", errors="replace")), data, best.points

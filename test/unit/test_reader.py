@@ -136,3 +136,19 @@ def test_non_contiguous_input(numpy_reader):
     view = big[::2, ::2]                    # a strided view, not contiguous
     assert not view.flags["C_CONTIGUOUS"]
     assert [c.text for c in numpy_reader.decode(view)] == ["strided view"]
+
+
+def test_payload_text_rules():
+    from qrreader.zbar import payload_text
+    assert payload_text("測試 ok".encode("utf-8"), "garbled") == "測試 ok"              # UTF-8 first
+    assert payload_text("ﾃﾞｻﾞｲﾝQR".encode("cp932"), "蹬靼翌QR") == "ﾃﾞｻﾞｲﾝQR"            # half-width katakana
+    assert payload_text("日本語のテキスト".encode("shift_jis"), "x") == "日本語のテキスト"
+    assert payload_text(b"caf\xe9", "café") == "café"                                    # Latin-1: ZBar's text
+    assert payload_text(b"\xff\xfe\x80", "\ufffd") == "\ufffd"                            # never raises
+
+
+def test_shift_jis_payload_read_from_an_image(numpy_reader):
+    s = "日本語のテキスト QR"
+    img = render(s.encode("shift_jis"), scale=4, border=4)
+    (c,) = numpy_reader.decode(img)
+    assert c.data == s.encode("shift_jis") and c.text == s
