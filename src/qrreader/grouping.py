@@ -14,8 +14,9 @@ import numpy as np
 
 from .finders import FinderPatterns
 
-MAX_PATTERNS = 60     # per polarity, strongest first: bounds the n^3 triplet search
-MAX_TRIPLETS = 40
+MAX_PATTERNS = 400    # per polarity, strongest first
+EXHAUSTIVE = 40       # up to this many patterns every triple is scored; above, triples are predicted
+MAX_TRIPLETS = 100
 
 
 @dataclass
@@ -32,13 +33,44 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS) -> list[
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
         if len(idx) < 3:
             continue
-        n = len(idx)
-        i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
-        m = (i < j) & (j < k)
-        tri = idx[np.stack([i[m], j[m], k[m]], axis=1)]          # (T, 3)
-        out.extend(_score(fp, tri))
+        tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx)
+        if len(tri):
+            out.extend(_score(fp, idx[tri]))
     out.sort(key=lambda t: t.score)
     return out[:max_triplets]
+
+
+def _all_triples(n: int) -> np.ndarray:
+    i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    m = (i < j) & (j < k)
+    return np.stack([i[m], j[m], k[m]], axis=1)
+
+
+def _predicted_triples(fp: FinderPatterns, idx: np.ndarray) -> np.ndarray:
+    """Dense scenes (dozens of codes): instead of all n^3 triples, for every ordered pair (corner a,
+    leg b) of plausible length, look for a third pattern near a + (b - a) turned by +-90 degrees."""
+    p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
+    m = fp.module[idx]
+    n = len(idx)
+    a, b = np.nonzero(~np.eye(n, dtype=bool))
+    d = np.hypot(*(p[b] - p[a]).T)
+    mm = 0.5 * (m[a] + m[b])
+    ok = (d >= 10 * mm) & (d <= 200 * mm) & (np.maximum(m[a], m[b]) <= 2.5 * np.minimum(m[a], m[b]))
+    a, b, d = a[ok], b[ok], d[ok]
+    found = []
+    for s in (1.0, -1.0):
+        v = p[b] - p[a]
+        pred = p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)
+        for lo in range(0, len(a), 4096):                      # bounded memory: 4096 x n distances
+            sl = slice(lo, lo + 4096)
+            dist = np.linalg.norm(pred[sl, None, :] - p[None, :, :], axis=2)
+            dist[np.arange(dist.shape[0]), a[sl]] = np.inf
+            dist[np.arange(dist.shape[0]), b[sl]] = np.inf
+            c = np.argmin(dist, axis=1)
+            hit = dist[np.arange(dist.shape[0]), c] <= 0.45 * d[sl]
+            found.append(np.stack([a[sl][hit], b[sl][hit], c[hit]], axis=1))
+    tri = np.concatenate(found) if found else np.zeros((0, 3), int)
+    return np.unique(np.sort(tri, axis=1), axis=0)
 
 
 def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:

@@ -15,7 +15,7 @@ from .finders import find_patterns
 from .grouping import find_triplets
 from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
-from .rectify import PX_PER_MODULE, QUIET, rectify, render_grid
+from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid
 from .result import QRCode
 from .threshold import MAX_WINDOW, auto_window, check_window
 from .zbar import ZBar
@@ -36,13 +36,14 @@ class Reader:
     C: threshold offset in grey levels (a pixel is dark below window mean - C).
     tol_module / tol_centre: ratio tolerances in tenths of a module (5: 0.5..1.5, 8: 2.2..3.8).
     max_candidates: finder triplets considered per pass, best first.
-    max_failures: a pass stops after this many triplets that did not decode.
+    max_failures: a pass stops after this many triplets that did not decode (or a third of the finder
+    patterns found, when that is more: dense scenes need more tries).
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
                  C: int = 10, tol_module: int = _scan.DEFAULT_TOL_MODULE,
                  tol_centre: int = _scan.DEFAULT_TOL_CENTRE, max_hits_per_line: int = _scan.DEFAULT_MAX_HITS,
-                 max_candidates: int = 100, max_failures: int = 10):
+                 max_candidates: int = 300, max_failures: int = 10):
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         self.window = None if window is None else check_window(window)
@@ -131,7 +132,7 @@ class Reader:
         used: set = set()
         failures = 0
         for t in triplets:
-            if failures >= self.max_failures:
+            if failures >= max(self.max_failures, len(fp) // 3):
                 break   # textures make many triplets that are not codes; real ones sort first
             if {t.tl, t.tr, t.bl} & used:
                 continue
@@ -144,7 +145,8 @@ class Reader:
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                 continue
             found.append(code)
-            used |= {t.tl, t.tr, t.bl}
+            # the finders this code covers (not necessarily the triplet's: see _code_order)
+            used |= set(np.nonzero(_inside_many(code.corners, np.stack([fp.x, fp.y], axis=1)))[0].tolist())
         t3 = time.perf_counter()
         timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
         timing["finders_ms"] += 1e3 * (t2 - t1)
@@ -199,28 +201,45 @@ class Reader:
 
 
 def _code_order(quad: Quad, points: np.ndarray):
-    """Our quad's corners in the code's own order (TL, TR, BR, BL), and whether the code is mirrored.
+    """The code's corners in its own order (TL, TR, BR, BL) and whether it is mirrored.
 
-    ZBar reports a QR code's corners as TL, BL, BR, TR of the code, in crop pixels; each is matched to
-    the nearest crop corner of our quad (crop TL, TR, BR, BL = quad corners 0..3). When the match is not
-    a clean permutation, our own order stands."""
-    if points is None or len(points) != 4:
-        return quad.corners, False
-    lo = QUIET * PX_PER_MODULE
-    hi = (QUIET + quad.size) * PX_PER_MODULE
-    crop_corners = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], np.float64)
-    d = np.linalg.norm(points[:, None, :] - crop_corners[None, :, :], axis=2)
-    idx = np.argmin(d, axis=1)                     # ZBar's TL, BL, BR, TR -> our corner index
-    if len(set(idx.tolist())) != 4:
-        return quad.corners, False
-    order = [idx[0], idx[3], idx[2], idx[1]]       # code's TL, TR, BR, BL
-    mirrored = (order[1] - order[0]) % 4 != 1      # ours go clockwise 0,1,2,3; a mirror reverses
-    return quad.corners[order], bool(mirrored)
+    ZBar reports a QR code's corners as TL, BL, BR, TR of the code, in crop pixels. When each lies
+    within two modules of a crop corner of our quad, our (sub-pixel) corners are kept, reordered; when
+    not, the triplet was not the code's own (in a dense scene, one finder from a neighbour) and ZBar's
+    corners, mapped back to the image, stand. A mirrored code has its corners counter-clockwise."""
+    corners = quad.corners
+    if points is not None and len(points) == 4:
+        lo = QUIET * PX_PER_MODULE
+        hi = (QUIET + quad.size) * PX_PER_MODULE
+        crop_corners = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], np.float64)
+        d = np.linalg.norm(points[:, None, :] - crop_corners[None, :, :], axis=2)
+        idx = np.argmin(d, axis=1)                     # ZBar's TL, BL, BR, TR -> our corner index
+        if len(set(idx.tolist())) == 4 and d[np.arange(4), idx].max() <= 2 * PX_PER_MODULE:
+            corners = quad.corners[[idx[0], idx[3], idx[2], idx[1]]]
+        else:
+            h = homography(quad.corners, quad.size)
+            back = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), np.linalg.inv(h))
+            back = back.reshape(4, 2)
+            corners = back[[0, 3, 2, 1]]
+    return corners, bool(_signed_area(corners) < 0)
+
+
+def _signed_area(c: np.ndarray) -> float:
+    x, y = c[:, 0], c[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
 def _area(c: np.ndarray) -> float:
     x, y = c[:, 0], c[:, 1]
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _inside_many(quad: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Which points lie inside a convex quad (either winding)."""
+    e = np.roll(quad, -1, axis=0) - quad                       # edges
+    rel = pts[:, None, :] - quad[None, :, :]
+    cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
+    return np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
 
 
 def _inside(quad: np.ndarray, p: np.ndarray) -> bool:
