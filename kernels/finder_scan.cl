@@ -1,54 +1,194 @@
-// Finder-pattern line scan (stage 2): one work-item per line, rows and columns in one launch
-// (work-items 0..height-1 scan rows, height..height+width-1 scan columns).
-// Runs are measured on the fly; whenever a run ends the last five runs are tested for 1:1:3:1:1
-// in integers (see src/qrreader/scan.py, the NumPy reference that computes the same hits).
-// Both polarities in one pass: pol = 0 when the window starts dark, 1 when it starts light.
-// Each line writes up to max_hits hits into its own slots, in scan order, and its count.
+// Finder-pattern line scan (stage 2): rows and columns in one launch. Runs are measured on the fly; whenever
+// a run ends the last five runs are tested for 1:1:3:1:1 in integers (see src/qrreader/scan.py, the NumPy
+// reference that computes the same hits). Both polarities in one pass: pol = 0 when the window starts dark,
+// 1 when it starts light.
+//
+// Work-items: rows first (h * nseg_r of them), then columns (w * nseg_c). A line can be cut into segments of
+// seg pixels (GPUs); the work-item of segment [a, b) reports the hits whose fifth run ends at a boundary in
+// (a, b] (b = n: the line's end). It starts at the fifth run boundary at or before a (found by walking back),
+// so that it knows the five runs before its first boundary, exactly as a scan from the line's start would.
+// One segment per line (seg >= n) is the plain sequential scan (CPUs).
+// Columns are read from cols_src at x * cols_line + y * cols_step (the image itself: line 1, step width);
+// contiguous lines (rows) skip equal pixels eight at a time.
+// threshold_cols_scan (CPU devices) fuses the column threshold with the column scan: 8 columns per
+// work-item with int8 vectors, walking down the rows; a pixel that differs from the one above ends a run of
+// its column (one 64-bit test per row finds them), so the columns are never read again.
+// Hits are compacted into one buffer through an atomic counter (reset by box_rows): (line id, pos2, total
+// width, pol), line id = y for rows and height + x for columns. Each work-item keeps its first max_hits; the
+// host sorts by (line id, pos2) and keeps the first max_hits of each line, as the NumPy reference does.
+// When more hits than `capacity` arrive the counter still counts them all and the host runs again with a
+// larger buffer.
 
-__kernel void finder_scan(__global const uchar *dark, const int width, const int height,
-                          const int tol1, const int tolc, const int max_hits,
-                          __global int *counts, __global int *pos2, __global int *widths,
-                          __global uchar *pols)
+// 1:1:3:1:1 test of five run lengths in integers; the total width, or 0 when they do not pass
+inline int finder_test(const int l0, const int l1, const int l2, const int l3, const int l4,
+                       const int tol1, const int tolc)
 {
-    const int gid = get_global_id(0);
-    if (gid >= height + width) return;
-    const int is_row = gid < height;
-    const int line = is_row ? gid : gid - height;
-    const int n = is_row ? width : height;
-    const size_t base = is_row ? (size_t)line * width : (size_t)line;
-    const size_t step = is_row ? 1 : (size_t)width;
-    const size_t slot0 = (size_t)gid * max_hits;
+    const int t = l0 + l1 + l2 + l3 + l4;
+    const int ok = t >= 7
+        && abs(70 * l2 - 30 * t) <= tolc * t
+        && abs(70 * l0 - 10 * t) <= tol1 * t
+        && abs(70 * l1 - 10 * t) <= tol1 * t
+        && abs(70 * l3 - 10 * t) <= tol1 * t
+        && abs(70 * l4 - 10 * t) <= tol1 * t;
+    return ok ? t : 0;
+}
 
-    int len[5] = {0, 0, 0, 0, 0};     // last five run lengths, len[4] the newest
-    int st[5] = {0, 0, 0, 0, 0};      // their start positions
-    int col0[5] = {0, 0, 0, 0, 0};    // their colours
+inline void emit_hit(__global int *counter, __global int4 *hits, const int capacity, const int id,
+                     const int pos2, const int t, const int pol)
+{
+    const int k = atomic_inc(counter);
+    if (k < capacity) hits[k] = (int4)(id, pos2, t, pol);
+}
+
+// hits of the segment [a, b) of one line p[0], p[step], ..., p[(n - 1) step] (see above)
+inline void scan_segment(__global const uchar *p, const int step, const int n, const int a, const int b,
+                         const int id, const int tol1, const int tolc, const int max_hits,
+                         __global int *counter, __global int4 *hits, const int capacity)
+{
+    // start: the fifth run boundary at or before a (position 0 counts as one)
+    int q = 0;
+    {
+        int seen = 0;
+        for (int i = a; i >= 1; --i) {
+            if (p[(size_t)i * step] != p[(size_t)(i - 1) * step]) {
+                if (++seen == 5) { q = i; break; }
+            }
+        }
+    }
+    int l0 = 0, l1 = 0, l2 = 0, l3 = 0, l4 = 0;   // the last five run lengths, l4 the newest
     int nruns = 0, found = 0;
-    uchar cur = dark[base];
-    int run_start = 0;
-    for (int i = 1; i <= n; ++i) {
-        const uchar v = (i < n) ? dark[base + (size_t)i * step] : (uchar)(cur ^ 1);
-        if (v == cur) continue;
-        // the run [run_start, i) of colour cur has ended
-        for (int k = 0; k < 4; ++k) { len[k] = len[k + 1]; st[k] = st[k + 1]; col0[k] = col0[k + 1]; }
-        len[4] = i - run_start; st[4] = run_start; col0[4] = cur;
-        ++nruns;
-        if (nruns >= 5) {
-            const int t = len[0] + len[1] + len[2] + len[3] + len[4];
-            const int ok = t >= 7
-                && abs(70 * len[0] - 10 * t) <= tol1 * t
-                && abs(70 * len[1] - 10 * t) <= tol1 * t
-                && abs(70 * len[3] - 10 * t) <= tol1 * t
-                && abs(70 * len[4] - 10 * t) <= tol1 * t
-                && abs(70 * len[2] - 30 * t) <= tolc * t;
-            if (ok && found < max_hits) {
-                pos2[slot0 + found] = 2 * st[2] + len[2];
-                widths[slot0 + found] = t;
-                pols[slot0 + found] = (uchar)(1 - col0[0]);
+    uchar cur = p[(size_t)q * step];               // 0 or 1
+    int run_start = q;
+    const int lim = min(b, n - 1);    // last real pixel to look at (b = n: the last segment also reports
+                                      // the virtual boundary at n)
+    int i = q + 1;
+    for (;;) {
+        // next boundary: the first pixel from i on that differs from cur
+        if (step == 1) {
+            const ulong pat = cur ? 0x0101010101010101UL : 0UL;
+            while (i + 7 <= lim) {
+                const ulong x = as_ulong(vload8(0, p + i)) ^ pat;
+                if (x != 0) {
+#ifdef __ENDIAN_LITTLE__
+                    i += (int)(popcount((x & (~x + 1UL)) - 1UL) >> 3);   // lowest set byte = first in memory
+#else
+                    i += (int)(clz(x) >> 3);
+#endif
+                    break;
+                }
+                i += 8;
+            }
+        }
+        while (i <= lim && p[(size_t)i * step] == cur) ++i;
+        if (i > b) break;
+        // the run [run_start, i) of colour cur has ended (at a pixel of the other colour, or at the line's end)
+        l0 = l1; l1 = l2; l2 = l3; l3 = l4; l4 = i - run_start;
+        if (++nruns >= 5 && i > a) {
+            const int t = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
+            if (t && found < max_hits) {
+                // centre run [run_start - l3 - l2, run_start - l3); the oldest run has the newest's colour
+                emit_hit(counter, hits, capacity, id, 2 * (run_start - l3) - l2, t, 1 - (int)cur);
                 ++found;
             }
         }
-        cur = v;
+        cur ^= 1;
         run_start = i;
+        ++i;
     }
-    counts[gid] = found;
+}
+
+__kernel void finder_scan(__global const uchar *dark, __global const uchar *cols_src,
+                          const int width, const int height, const int cols_line, const int cols_step,
+                          const int seg_r, const int seg_c, const int do_rows, const int do_cols,
+                          const int tol1, const int tolc, const int max_hits,
+                          __global int *counter, __global int4 *hits, const int capacity)
+{
+    const int gid = get_global_id(0);
+    const int nseg_r = (width + seg_r - 1) / seg_r;
+    const int nseg_c = (height + seg_c - 1) / seg_c;
+    const int nrow_items = do_rows ? height * nseg_r : 0;
+    const int ncol_items = do_cols ? width * nseg_c : 0;
+    if (gid >= nrow_items + ncol_items) return;
+    if (gid < nrow_items) {
+        const int y = gid % height;
+        const int a = (gid / height) * seg_r;
+        scan_segment(dark + (size_t)y * width, 1, width, a, min(a + seg_r, width), y, tol1, tolc, max_hits,
+                     counter, hits, capacity);
+    } else {
+        const int g = gid - nrow_items;
+        const int x = g % width;                   // adjacent work-items: adjacent columns (coalesced)
+        const int a = (g / width) * seg_c;
+        scan_segment(cols_src + (size_t)x * cols_line, cols_step, height, a, min(a + seg_c, height),
+                     height + x, tol1, tolc, max_hits, counter, hits, capacity);
+    }
+}
+
+__kernel void threshold_cols_scan(__global const uchar *grey, __global const ushort *rowsum,
+                                  __global uchar *dark, const int width, const int height,
+                                  const int radius, const int c, const int tol1, const int tolc,
+                                  const int max_hits, __global int *counter, __global int4 *hits,
+                                  const int capacity)
+{
+    const int x0 = 8 * get_global_id(0);
+    if (x0 >= width) return;
+    if (x0 + 8 > width) {                      // the last, partial group of columns: threshold, then scan
+        for (int x = x0; x < width; ++x) {
+            threshold_column(grey, rowsum, dark, 0, width, height, radius, c, x, 0, height);
+            scan_segment(dark + x, width, height, 0, height, height + x, tol1, tolc, max_hits, counter, hits,
+                         capacity);
+        }
+        return;
+    }
+    const int8 xs = x0 + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+    const int8 cols = min(xs + radius, width - 1) - max(xs - radius, 0) + 1;
+    int8 sum = 0;
+    const int hi = min(radius, height - 1);
+    for (int y = 0; y <= hi; ++y) sum += convert_int8(vload8(0, rowsum + (size_t)y * width + x0));
+    // run state per column
+    int L[5][8], start[8], nruns[8], found[8];
+    for (int k = 0; k < 8; ++k) {
+        L[0][k] = L[1][k] = L[2][k] = L[3][k] = L[4][k] = 0;
+        start[k] = 0; nruns[k] = 0; found[k] = 0;
+    }
+    uchar8 prev = (uchar8)0;
+    for (int y = 0; y <= height; ++y) {
+        uchar8 d;
+        if (y < height) {
+            const int rows = min(y + radius, height - 1) - max(y - radius, 0) + 1;
+            const size_t i = (size_t)y * width + x0;
+            const int8 g = convert_int8(vload8(0, grey + i));
+            d = convert_uchar8(-((g + c) * (rows * cols) < sum));
+            vstore8(d, 0, dark + i);
+            const int add = y + radius + 1;
+            const int sub = y - radius;
+            if (add < height) sum += convert_int8(vload8(0, rowsum + (size_t)add * width + x0));
+            if (sub >= 0) sum -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0));
+            if (y == 0) { prev = d; continue; }
+        } else {
+            d = prev ^ (uchar8)1;                 // the line's end ends every column's last run
+        }
+        uchar ch[8];
+        vstore8(d ^ prev, 0, ch);
+        if (any(d != prev)) {
+            for (int k = 0; k < 8; ++k) {
+                if (!ch[k]) continue;
+                // the run [start, y) of column x0 + k has ended
+                const int l4 = y - start[k];
+                const int l0 = L[1][k], l1 = L[2][k], l2 = L[3][k], l3 = L[4][k];
+                L[0][k] = l0; L[1][k] = l1; L[2][k] = l2; L[3][k] = l3; L[4][k] = l4;
+                if (++nruns[k] >= 5) {
+                    const int t = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
+                    if (t && found[k] < max_hits) {
+                        // the ended run's colour is the old one, prev; the oldest run has the same colour
+                        const uchar pc[8] = {prev.s0, prev.s1, prev.s2, prev.s3, prev.s4, prev.s5, prev.s6, prev.s7};
+                        emit_hit(counter, hits, capacity, height + x0 + k, 2 * (start[k] - l3) - l2, t,
+                                 1 - (int)pc[k]);
+                        ++found[k];
+                    }
+                }
+                start[k] = y;
+            }
+        }
+        prev = d;
+    }
 }

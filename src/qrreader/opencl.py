@@ -7,12 +7,14 @@ from __future__ import annotations
 import logging
 import os
 import threading
+import time
 
 import numpy as np
 
 from .errors import BackendError
 from .kernels import kernel_source
 from .scan import Hits
+from .threshold import clamp_c
 
 log = logging.getLogger("qrreader")
 
@@ -76,26 +78,70 @@ def select_device(selector: str | None = None):
     return hit[0][3]
 
 
-class OpenCLBackend:
-    name = "opencl"
+LAYOUT_ENV = "QRREADER_OPENCL_LAYOUT"
+LAYOUTS = ("cpu", "gpu")
+GPU_SEGMENTS = {"rows": 128, "cols": 64, "scan_rows": 128, "scan_cols": 64}   # pixels per work-item
+GPU_LOCAL = 64
+CPU_LOCAL = (1, 8, 8)   # rows, columns, scan. PoCL: without a local size it may put a whole launch
+                        # into one work-group (one thread)
 
-    def __init__(self, device: str | None = None):
+
+class OpenCLBackend:
+    """Stages 1-2 on an OpenCL device. Two launch layouts of the same kernels, bit-identical results:
+
+    - "cpu" (CPU devices, e.g. PoCL): one work-item per row for the row sums, 16 columns per work-item with
+      int16 vectors for the column threshold (which also writes the transposed image), one work-item per line
+      for the finder scan with contiguous reads (eight equal pixels skipped at a time). Device buffers are
+      allocated in host memory (ALLOC_HOST_PTR) and read through mappings: no copies besides the one into
+      the returned dark image.
+    - "gpu": lines cut into segments (GPU_SEGMENTS pixels) for many work-items, columns read in place
+      (coalesced), results copied into pinned (ALLOC_HOST_PTR, mapped once) host memory.
+
+    Hits are compacted on the device (atomic counter, one buffer); only as many as were found are read back.
+    layout: None = by device type, or $QRREADER_OPENCL_LAYOUT; segments: override GPU_SEGMENTS (tests).
+    """
+
+    name = "opencl"
+    hits_per_line = 16      # initial hit buffer: this many per line on average (it grows when a frame needs more)
+
+    def __init__(self, device: str | None = None, layout: str | None = None, segments: dict | None = None,
+                 profile: bool = False):
         cl = _cl()
         self._cl = cl
         dev = select_device(device)
         self.device = dev
         self.device_name = f"{dev.platform.name.strip()}: {dev.name.strip()}"
+        layout = layout or os.environ.get(LAYOUT_ENV) or ("cpu" if dev.type & cl.device_type.CPU else "gpu")
+        if layout not in LAYOUTS:
+            raise BackendError(f"OpenCL layout must be one of {LAYOUTS}, got {layout!r}")
+        self.layout = layout
+        self.segments = dict(GPU_SEGMENTS, **(segments or {}))
         try:
             self.ctx = cl.Context([dev])
-            self.queue = cl.CommandQueue(self.ctx)
         except Exception as exc:
             raise BackendError(f"cannot create an OpenCL context on {self.device_name}: {exc}") from exc
+        self.profile = False
+        self.set_profiling(profile)
         self.program = self._build()
         self._k_rows = self.program.box_rows
         self._k_cols = self.program.threshold_cols
+        self._k_cols_scan = self.program.threshold_cols_scan
+        self.cpu_local = CPU_LOCAL
         self._k_scan = self.program.finder_scan
         self._shape = None
-        self._max_hits = None
+        self._capacity = 0
+        self.last_timing: dict = {}
+
+    def set_profiling(self, on: bool = True):
+        """Recreate the queue with (or without) OpenCL profiling events; last_timing then has per-kernel
+        device times (k_rows_ms, k_cols_ms, k_scan_ms), upload_ms and readback_ms."""
+        cl = self._cl
+        props = cl.command_queue_properties.PROFILING_ENABLE if on else 0
+        try:
+            self.queue = cl.CommandQueue(self.ctx, properties=props)
+        except Exception as exc:
+            raise BackendError(f"cannot create an OpenCL queue on {self.device_name}: {exc}") from exc
+        self.profile = bool(on)
 
     def _build(self):
         key = (self.device.int_ptr, self.ctx.int_ptr)
@@ -111,58 +157,189 @@ class OpenCLBackend:
                 _programs[key] = prog
         return prog
 
-    def _buffers(self, h: int, w: int, max_hits: int):
-        """(Re)allocate device and host buffers only when the frame size changes."""
-        if self._shape == (h, w) and self._max_hits == max_hits:
+    def _host_array(self, shape, dtype):
+        """Pinned host memory (GPU layout): an ALLOC_HOST_PTR buffer mapped once, kept mapped."""
+        cl = self._cl
+        nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        buf = cl.Buffer(self.ctx, cl.mem_flags.ALLOC_HOST_PTR | cl.mem_flags.READ_WRITE, max(nbytes, 1))
+        arr, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ | cl.map_flags.WRITE, 0, shape, dtype)
+        self._pinned.append(buf)
+        return arr
+
+    def _buffers(self, h: int, w: int, capacity: int | None = None):
+        """(Re)allocate device and host buffers only when the frame size changes (or the hit buffer
+        overflowed)."""
+        if self._shape == (h, w) and (capacity is None or capacity <= self._capacity):
             return
         cl = self._cl
         mf = cl.mem_flags
-        n = h + w
-        self.h_counts = np.empty(n, np.int32)
-        self.h_pos2 = np.empty((n, max_hits), np.int32)
-        self.h_width = np.empty((n, max_hits), np.int32)
-        self.h_pol = np.empty((n, max_hits), np.uint8)
-        self.h_dark = np.empty((h, w), np.uint8)
-        self.d_grey = cl.Buffer(self.ctx, mf.READ_ONLY, h * w)
-        self.d_rowsum = cl.Buffer(self.ctx, mf.READ_WRITE, 4 * h * w)
-        self.d_dark = cl.Buffer(self.ctx, mf.READ_WRITE, h * w)
-        self.d_counts = cl.Buffer(self.ctx, mf.WRITE_ONLY, self.h_counts.nbytes)
-        self.d_pos2 = cl.Buffer(self.ctx, mf.WRITE_ONLY, self.h_pos2.nbytes)
-        self.d_width = cl.Buffer(self.ctx, mf.WRITE_ONLY, self.h_width.nbytes)
-        self.d_pol = cl.Buffer(self.ctx, mf.WRITE_ONLY, self.h_pol.nbytes)
-        self._shape = (h, w)
-        self._max_hits = max_hits
+        host = mf.ALLOC_HOST_PTR if self.layout == "cpu" else 0
+        if self._shape != (h, w):
+            self._pinned = []
+            self.d_grey = cl.Buffer(self.ctx, mf.READ_ONLY | host, h * w)
+            self.d_rowsum = cl.Buffer(self.ctx, mf.READ_WRITE, 2 * h * w)
+            self.d_dark = cl.Buffer(self.ctx, mf.READ_WRITE | host, h * w)
+            self.d_counter = cl.Buffer(self.ctx, mf.READ_WRITE | host, 4)
+            if self.layout == "gpu":
+                self.h_grey = self._host_array((h, w), np.uint8)
+                self.h_dark = self._host_array((h, w), np.uint8)
+                self.h_counter = self._host_array((1,), np.int32)
+            self._shape = (h, w)
+            self._capacity = 0
+        cap = max(capacity or 0, self.hits_per_line * (h + w), 1)
+        if cap > self._capacity:
+            self.d_hits = cl.Buffer(self.ctx, mf.READ_WRITE | host, 16 * cap)
+            if self.layout == "gpu":
+                self.h_hits = self._host_array((cap, 4), np.int32)
+            self._capacity = cap
+
+    @staticmethod
+    def _global(n: int, local):
+        return (max(1, -(-n // local) * local),) if local else (max(1, n),)
+
+    def _enqueue(self, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=True):
+        """Enqueue the kernels; returns their events (rows, cols, scan)."""
+        i32 = np.int32
+        q = self.queue
+        r = window // 2
+        mh = i32(max_hits if max_hits > 0 else np.iinfo(np.int32).max)
+        ev = []
+        if self.layout == "cpu":
+            lr, lc, ls = self.cpu_local
+            if rows_and_threshold:
+                ev.append(self._k_rows(q, self._global(h, lr), (lr,), self.d_grey, self.d_rowsum,
+                                       i32(w), i32(h), i32(r), i32(w), self.d_counter))
+                ev.append(self._k_cols_scan(q, self._global(-(-w // 8), lc), (lc,), self.d_grey, self.d_rowsum,
+                                            self.d_dark, i32(w), i32(h), i32(r), i32(c), i32(tol1), i32(tolc), mh,
+                                            self.d_counter, self.d_hits, i32(self._capacity)))
+                do_cols = 0
+            else:       # a rescan after an overflow: the columns again too
+                do_cols = 1
+            ev.append(self._k_scan(q, self._global(h + w * do_cols, ls), (ls,), self.d_dark, self.d_dark, i32(w),
+                                   i32(h), i32(1), i32(w), i32(w), i32(h), i32(1), i32(do_cols), i32(tol1),
+                                   i32(tolc), mh, self.d_counter, self.d_hits, i32(self._capacity)))
+        else:
+            s = self.segments
+            loc = GPU_LOCAL
+            if rows_and_threshold:
+                n_rows = h * -(-w // s["rows"])
+                ev.append(self._k_rows(q, self._global(n_rows, loc), (loc,), self.d_grey, self.d_rowsum, i32(w),
+                                       i32(h), i32(r), i32(s["rows"]), self.d_counter))
+                n_cols = w * -(-h // s["cols"])
+                ev.append(self._k_cols(q, self._global(n_cols, loc), (loc,), self.d_grey, self.d_rowsum,
+                                       self.d_dark, i32(w), i32(h), i32(r), i32(c), i32(s["cols"])))
+            n_scan = h * -(-w // s["scan_rows"]) + w * -(-h // s["scan_cols"])
+            ev.append(self._k_scan(q, self._global(n_scan, loc), (loc,), self.d_dark, self.d_dark, i32(w), i32(h),
+                                   i32(1), i32(w), i32(s["scan_rows"]), i32(s["scan_cols"]), i32(1), i32(1),
+                                   i32(tol1), i32(tolc), mh, self.d_counter, self.d_hits, i32(self._capacity)))
+        return ev
 
     def threshold_scan(self, grey: np.ndarray, window: int, c: int, tol1: int, tolc: int, max_hits: int):
         """grey HxW uint8 -> (dark HxW uint8 0/1, row Hits, column Hits)."""
-        cl = self._cl
-        h, w = grey.shape
-        self._buffers(h, w, max_hits)
-        q = self.queue
-        i32 = np.int32
         try:
-            cl.enqueue_copy(q, self.d_grey, grey, is_blocking=False)
-            self._k_rows(q, (h,), None, self.d_grey, self.d_rowsum, i32(w), i32(h), i32(window // 2))
-            self._k_cols(q, (w,), None, self.d_grey, self.d_rowsum, self.d_dark, i32(w), i32(h),
-                         i32(window // 2), i32(c))
-            self._k_scan(q, (h + w,), None, self.d_dark, i32(w), i32(h), i32(tol1), i32(tolc), i32(max_hits),
-                         self.d_counts, self.d_pos2, self.d_width, self.d_pol)
-            cl.enqueue_copy(q, self.h_dark, self.d_dark, is_blocking=False)
-            cl.enqueue_copy(q, self.h_counts, self.d_counts, is_blocking=False)
-            cl.enqueue_copy(q, self.h_pos2, self.d_pos2, is_blocking=False)
-            cl.enqueue_copy(q, self.h_width, self.d_width, is_blocking=False)
-            cl.enqueue_copy(q, self.h_pol, self.d_pol, is_blocking=True)
+            return self._threshold_scan(np.ascontiguousarray(grey, dtype=np.uint8), int(window), clamp_c(c),
+                                        int(tol1), int(tolc), int(max_hits))
+        except BackendError:
+            raise
         except Exception as exc:
             raise BackendError(f"OpenCL run failed on {self.device_name}: {exc}") from exc
-        counts = self.h_counts
-        take = np.arange(max_hits)[None, :] < counts[:, None]
-        gid, _ = np.nonzero(take)           # row-major: by line, then slot (= scan order)
-        rows = gid < h
-        line = np.where(rows, gid, gid - h).astype(np.int32)
-        pos2, width, pol = self.h_pos2[take], self.h_width[take], self.h_pol[take]
-        row_hits = Hits(line[rows], pos2[rows], width[rows], pol[rows])
-        col_hits = Hits(line[~rows], pos2[~rows], width[~rows], pol[~rows])
-        return self.h_dark.copy(), row_hits, col_hits
+
+    def _threshold_scan(self, grey, window, c, tol1, tolc, max_hits):
+        cl = self._cl
+        t0 = time.perf_counter()
+        h, w = grey.shape
+        self._buffers(h, w)
+        q = self.queue
+        mf = cl.map_flags
+        dark = np.empty((h, w), np.uint8)
+        if self.layout == "cpu":
+            e_up = cl.enqueue_copy(q, self.d_grey, grey, is_blocking=False)
+            ev = self._enqueue(h, w, window, c, tol1, tolc, max_hits)
+            cnt, e_cnt = cl.enqueue_map_buffer(q, self.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
+            t1 = time.perf_counter()
+            e_cnt.wait()
+            n = int(cnt[0])
+            del cnt
+            t2 = time.perf_counter()
+            if n > self._capacity:                       # overflow: a larger hit buffer, scan again
+                self._buffers(h, w, 2 * n)
+                cl.enqueue_fill_buffer(q, self.d_counter, np.int32(0), 0, 4)
+                ev += self._enqueue(h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                cnt, e_cnt = cl.enqueue_map_buffer(q, self.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
+                e_cnt.wait()
+                n = int(cnt[0])
+                del cnt
+            m_dark, e_d = cl.enqueue_map_buffer(q, self.d_dark, mf.READ, 0, (h, w), np.uint8)
+            m_hits, e_h = cl.enqueue_map_buffer(q, self.d_hits, mf.READ, 0, (max(n, 1), 4), np.int32)
+            e_h.wait()
+            e_d.wait()
+            np.copyto(dark, m_dark)
+            rec = m_hits[:n].copy()
+            del m_dark, m_hits                             # pyopencl unmaps when the arrays go
+            e_rb = (e_d, e_h)
+        else:
+            np.copyto(self.h_grey, grey)
+            e_up = cl.enqueue_copy(q, self.d_grey, self.h_grey, is_blocking=False)
+            ev = self._enqueue(h, w, window, c, tol1, tolc, max_hits)
+            e_d = cl.enqueue_copy(q, self.h_dark, self.d_dark, is_blocking=False)
+            e_cnt = cl.enqueue_copy(q, self.h_counter, self.d_counter, is_blocking=False)
+            t1 = time.perf_counter()
+            e_cnt.wait()
+            n = int(self.h_counter[0])
+            t2 = time.perf_counter()
+            if n > self._capacity:
+                self._buffers(h, w, 2 * n)
+                cl.enqueue_fill_buffer(q, self.d_counter, np.int32(0), 0, 4)
+                ev += self._enqueue(h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                cl.enqueue_copy(q, self.h_counter, self.d_counter, is_blocking=True)
+                n = int(self.h_counter[0])
+            e_h = cl.enqueue_copy(q, self.h_hits[:max(n, 1)], self.d_hits, is_blocking=False) if n else None
+            e_d.wait()
+            if e_h is not None:
+                e_h.wait()
+            np.copyto(dark, self.h_dark)
+            rec = self.h_hits[:n].copy()
+            e_rb = (e_d, e_h) if e_h is not None else (e_d,)
+        t3 = time.perf_counter()
+        row_hits, col_hits = split_hits(rec, h, w, max_hits)
+        t4 = time.perf_counter()
+        tm = {"total_ms": 1e3 * (t4 - t0), "enqueue_ms": 1e3 * (t1 - t0), "wait_ms": 1e3 * (t2 - t1),
+              "readback_host_ms": 1e3 * (t3 - t2), "host_ms": 1e3 * (t4 - t3), "hits": n}
+        if self.profile:
+            def ms(e):
+                return 1e-6 * (e.profile.end - e.profile.start)
+            names = ["rows", "cols", "scan"] if len(ev) >= 3 else ["scan"]
+            for name, e in zip(names + [f"rescan{k}" for k in range(len(ev))], ev):
+                tm[f"k_{name}_ms"] = ms(e)
+            tm["kernels_ms"] = sum(ms(e) for e in ev)
+            tm["upload_ms"] = ms(e_up)
+            tm["readback_ms"] = sum(ms(e) for e in e_rb)
+            tm["device_span_ms"] = 1e-6 * (max(e.profile.end for e in e_rb) - e_up.profile.start)
+        self.last_timing = tm
+        return dark, row_hits, col_hits
+
+
+def split_hits(rec: np.ndarray, h: int, w: int, max_hits: int):
+    """(n, 4) int32 records (line id, pos2, width, pol) in any order -> (row Hits, column Hits) sorted by
+    (line, pos2), at most max_hits per line (the first along the line)."""
+    if len(rec) == 0:
+        return Hits.empty(), Hits.empty()
+    key = rec[:, 0].astype(np.int64) * (2 * max(h, w) + 2) + rec[:, 1]
+    rec = rec[np.argsort(key, kind="stable")]
+    ids = rec[:, 0]
+    if max_hits > 0:
+        first = np.searchsorted(ids, ids, side="left")
+        keep = (np.arange(len(ids)) - first) < max_hits
+        if not keep.all():
+            rec = rec[keep]
+            ids = rec[:, 0]
+    k = int(np.searchsorted(ids, h, side="left"))
+    rows, cols = rec[:k], rec[k:]
+    row_hits = Hits(np.ascontiguousarray(rows[:, 0]), np.ascontiguousarray(rows[:, 1]),
+                    np.ascontiguousarray(rows[:, 2]), rows[:, 3].astype(np.uint8))
+    col_hits = Hits(cols[:, 0] - np.int32(h), np.ascontiguousarray(cols[:, 1]), np.ascontiguousarray(cols[:, 2]),
+                    cols[:, 3].astype(np.uint8))
+    return row_hits, col_hits
 
 
 class NumpyBackend:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 DEFAULT_TOL_MODULE = 5   # outer runs within 0.5..1.5 modules (ISO 18004)
@@ -42,42 +43,70 @@ class Hits:
 
 def scan_lines(dark: np.ndarray, tol1: int = DEFAULT_TOL_MODULE, tolc: int = DEFAULT_TOL_CENTRE,
                max_hits: int = DEFAULT_MAX_HITS) -> Hits:
-    """Scan every row of a HxW 0/1 uint8 array."""
+    """Scan every row of a HxW 0/1 uint8 array.
+
+    Run boundaries of all rows at once: positions x = 0..w of row y are flat index y * (w + 1) + x of a
+    boundary map with x = 0 and x = w always set, so that one flatnonzero gives every run of every row in
+    order; five consecutive runs are one window when their six boundaries lie in one row."""
+    dark = np.ascontiguousarray(dark, dtype=np.uint8)
     h, w = dark.shape
-    boundary = np.empty((h, w + 1), dtype=bool)
+    if h == 0 or w == 0:
+        return Hits.empty()
+    s = w + 1
+    boundary = np.empty((h, s), dtype=bool)
     boundary[:, 0] = True
     boundary[:, w] = True
     np.not_equal(dark[:, 1:], dark[:, :-1], out=boundary[:, 1:w])
-    by, bx = np.nonzero(boundary)
-    same = by[:-1] == by[1:]                      # consecutive boundaries of one line delimit a run
-    start = bx[:-1][same].astype(np.int32)
-    length = (bx[1:] - bx[:-1])[same].astype(np.int32)
-    line = by[:-1][same].astype(np.int32)
-    if len(line) < 5:
+    flat = np.flatnonzero(boundary)                # sorted by row, then x
+    if len(flat) < 6:
         return Hits.empty()
-    j = np.nonzero(line[:-4] == line[4:])[0]      # windows of five runs inside one line
-    r = [length[j + k] for k in range(5)]
-    total = r[0] + r[1] + r[2] + r[3] + r[4]
-    ok = total >= 7
-    for k in (0, 1, 3, 4):
-        ok &= np.abs(70 * r[k] - 10 * total) <= tol1 * total
-    ok &= np.abs(70 * r[2] - 30 * total) <= tolc * total
+    length = np.diff(flat).astype(np.int32)        # run k: boundary k to k + 1 (meaningless across rows)
+    m = len(flat) - 5                              # windows of runs k..k+4, boundaries k..k+5
+    r0, r1, r2, r3, r4 = (length[k:k + m] for k in range(5))
+    total = r0 + r1
+    total += r2
+    total += r3
+    total += r4
+    # the centre test first (it rejects most windows), then the rest only on the survivors
+    ok = np.abs(70 * r2 - 30 * total) <= tolc * total
+    j = np.flatnonzero(ok)
+    t = total[j]
+    ok = t >= 7
+    for r in (r0, r1, r3, r4):
+        ok &= np.abs(70 * r[j] - 10 * t) <= tol1 * t
     j = j[ok]
-    hline = line[j]
-    pos2 = 2 * start[j + 2] + length[j + 2]
-    pol = (1 - dark[hline, start[j]]).astype(np.uint8)
-    width = total[ok]
-    if len(j) and max_hits > 0:
-        # rank of each hit within its line; keep the first max_hits as the kernel's slots do
+    t = t[ok]
+    row = flat[j] // s
+    j = j[row == flat[j + 5] // s]                 # all six boundaries in one row
+    if len(j) == 0:
+        return Hits.empty()
+    t = total[j]
+    start = flat[j]
+    hline = (start // s).astype(np.int32)
+    x0 = start - hline.astype(np.int64) * s        # start of the first run
+    pos2 = (2 * (flat[j + 2] - hline.astype(np.int64) * s) + length[j + 2]).astype(np.int32)
+    pol = (1 - dark.reshape(-1)[hline.astype(np.int64) * w + x0]).astype(np.uint8)
+    width = t.astype(np.int32)
+    if max_hits > 0:
+        # rank of each hit within its line; keep the first max_hits as the kernel does
         first = np.searchsorted(hline, hline, side="left")
         keep = (np.arange(len(hline)) - first) < max_hits
-        hline, pos2, width, pol = hline[keep], pos2[keep], width[keep], pol[keep]
-    return Hits(hline, pos2.astype(np.int32), width.astype(np.int32), pol)
+        if not keep.all():
+            hline, pos2, width, pol = hline[keep], pos2[keep], width[keep], pol[keep]
+    return Hits(hline, pos2, width, pol)
 
 
 def scan(dark: np.ndarray, tol1: int = DEFAULT_TOL_MODULE, tolc: int = DEFAULT_TOL_CENTRE,
          max_hits: int = DEFAULT_MAX_HITS) -> tuple[Hits, Hits]:
     """Row hits and column hits of a binary image."""
     rows = scan_lines(dark, tol1, tolc, max_hits)
-    cols = scan_lines(np.ascontiguousarray(dark.T), tol1, tolc, max_hits)
+    cols = scan_lines(_transpose(dark), tol1, tolc, max_hits)
     return rows, cols
+
+
+def _transpose(a: np.ndarray) -> np.ndarray:
+    """C-contiguous transpose (cv2's blocked transpose is ~10x faster than NumPy's copy of a.T)."""
+    a = np.ascontiguousarray(a, dtype=np.uint8)
+    if a.shape[0] > 1 and a.shape[1] > 1:
+        return cv2.transpose(a)
+    return np.ascontiguousarray(a.T)

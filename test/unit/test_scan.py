@@ -98,3 +98,114 @@ def test_opencl_equals_numpy_hits_on_real_photos(opencl_reader):
         assert np.array_equal(d1, d2) and _same(r1, r2) and _same(c1, c2), f.name
         total += len(r1) + len(c1)
     assert total > 100
+
+
+# --- issue 5: the vectorized NumPy scan against a plain per-line loop, and every OpenCL launch layout ---
+
+def reference_scan_lines(dark, tol1=5, tolc=8, max_hits=64):
+    """The kernel's algorithm, one line at a time in plain Python (slow; small images only)."""
+    out = []
+    for y, v in enumerate(np.asarray(dark)):
+        runs, start = [], 0
+        found = 0
+        for i in range(1, len(v) + 1):
+            if i < len(v) and v[i] == v[i - 1]:
+                continue
+            runs.append((start, i - start, int(v[start])))
+            start = i
+            if len(runs) >= 5:
+                (s0, l0, c0), (_, l1, _), (s2, l2, _), (_, l3, _), (_, l4, _) = runs[-5:]
+                t = l0 + l1 + l2 + l3 + l4
+                ok = t >= 7 and abs(70 * l2 - 30 * t) <= tolc * t and all(
+                    abs(70 * r - 10 * t) <= tol1 * t for r in (l0, l1, l3, l4))
+                if ok and (max_hits <= 0 or found < max_hits):
+                    out.append((y, 2 * s2 + l2, t, 1 - c0))
+                    found += 1
+    a = np.array(out, np.int64).reshape(-1, 4)
+    return a
+
+
+def _as_array(h):
+    return np.stack([h.line, h.pos2, h.width, h.pol.astype(np.int32)], axis=1) if len(h) else np.zeros((0, 4))
+
+
+def _images():
+    rng = np.random.default_rng(5)
+    out = []
+    for shape in [(1, 1), (1, 9), (9, 1), (2, 7), (7, 3), (13, 9), (31, 17), (40, 65)]:
+        for p in (0.5, 0.15):
+            out.append((rng.random(shape) < p).astype(np.uint8))
+    # stripes with exact 1:1:3:1:1 patterns in both directions, also touching the borders
+    v = line_of([3, 3, 9, 3, 3, 5] * 4, lead=0)[0]
+    out.append(np.tile(v, (11, 1)))
+    out.append(np.ascontiguousarray(np.tile(v, (11, 1)).T))
+    return out
+
+
+@pytest.mark.parametrize("max_hits", [64, 2, 1, 0])
+def test_numpy_scan_equals_the_per_line_reference(max_hits):
+    for d in _images():
+        for tol in ((5, 8), (8, 8), (3, 4)):
+            got = _as_array(scan_lines(d, *tol, max_hits))
+            ref = reference_scan_lines(d, *tol, max_hits)
+            assert np.array_equal(got, ref), (d.shape, tol, max_hits)
+            rows, cols = scan(d, *tol, max_hits)
+            assert np.array_equal(_as_array(cols), reference_scan_lines(d.T, *tol, max_hits))
+
+
+def _backends():
+    from qrreader.opencl import OpenCLBackend
+    small = dict(rows=5, cols=3, scan_rows=7, scan_cols=4)   # many segments per line: exercises their seams
+    return [OpenCLBackend(layout="cpu"), OpenCLBackend(layout="gpu"), OpenCLBackend(layout="gpu", segments=small)]
+
+
+def _grey_images():
+    rng = np.random.default_rng(11)
+    out = [(rng.integers(0, 2, s, dtype=np.uint8) * 200 + 20).astype(np.uint8)
+           for s in [(1, 1), (1, 100), (100, 1), (7, 3), (13, 9), (97, 131), (64, 64), (33, 250)]]
+    out.append(render("layouts", scale=3, border=2))
+    return out
+
+
+def test_every_opencl_layout_computes_exactly_what_numpy_computes(opencl_reader):
+    ref = NumpyBackend()
+    bes = _backends()
+    for g in _grey_images():
+        for window, c, mh in ((3, 0, 64), (33, 10, 64), (9, -7, 2), (255, 10, 0), (5, 300, 64), (7, -1000, 64)):
+            d2, r2, c2 = ref.threshold_scan(g, window, c, 5, 8, mh)
+            for be in bes:
+                d1, r1, c1 = be.threshold_scan(g, window, c, 5, 8, mh)
+                key = (g.shape, window, c, mh, be.layout, be.segments["scan_rows"])
+                assert np.array_equal(d1, d2), key
+                assert _same(r1, r2) and _same(c1, c2), key
+                assert d1.dtype == np.uint8 and r1.line.dtype == np.int32 and r1.pol.dtype == np.uint8
+
+
+def test_opencl_hit_buffer_overflow_rescans_with_a_larger_buffer(opencl_reader):
+    from qrreader.opencl import OpenCLBackend
+    g = render("overflow", scale=4, border=4)
+    d2, r2, c2 = NumpyBackend().threshold_scan(g, 33, 10, 5, 8, 64)
+    assert len(r2) + len(c2) > 50
+    for layout in ("cpu", "gpu"):
+        be = OpenCLBackend(layout=layout)
+        be.hits_per_line = 0            # a one-hit buffer: the first frame overflows
+        d1, r1, c1 = be.threshold_scan(g, 33, 10, 5, 8, 64)
+        assert np.array_equal(d1, d2) and _same(r1, r2) and _same(c1, c2), layout
+        assert be.last_timing["hits"] == len(r2) + len(c2)
+        d1, r1, c1 = be.threshold_scan(g, 33, 10, 5, 8, 64)    # the grown buffer is kept
+        assert _same(r1, r2) and _same(c1, c2)
+
+
+def test_opencl_buffers_are_reused_and_results_owned_by_the_caller(opencl_reader):
+    from qrreader.opencl import OpenCLBackend
+    be = OpenCLBackend(layout="cpu", profile=True)
+    a = render("first", scale=4)
+    b = np.ascontiguousarray(a[::-1])
+    d_a, _, _ = be.threshold_scan(a, 33, 10, 5, 8, 64)
+    keep = d_a.copy()
+    buf = be.d_dark
+    be.threshold_scan(b, 33, 10, 5, 8, 64)
+    assert be.d_dark is buf                 # same size: no new device buffers
+    assert np.array_equal(d_a, keep)        # the earlier result was not overwritten
+    t = be.last_timing
+    assert {"k_rows_ms", "k_cols_ms", "k_scan_ms", "kernels_ms", "upload_ms"} <= set(t)

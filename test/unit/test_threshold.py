@@ -41,3 +41,14 @@ def test_window_rules():
     for bad in (2, 4, 1, 257):
         with pytest.raises(ValueError):
             check_window(bad)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (4, 1), (1, 4), (3, 9), (8, 8), (23, 31), (40, 9)])
+@pytest.mark.parametrize("window,c", [(3, 0), (7, -5), (33, 10), (255, 2), (5, 300), (5, -300)])
+def test_threshold_matches_definition_for_any_shape_window_and_c(shape, window, c):
+    rng = np.random.default_rng(shape[0] * 100 + shape[1])
+    grey = rng.integers(0, 256, shape, dtype=np.uint8)
+    got = threshold(grey, window, c)
+    assert got.dtype == np.uint8 and got.shape == shape
+    assert np.array_equal(got, brute_force(grey, window, max(min(c, 256), -256)))
+    assert np.array_equal(got, brute_force(grey, window, c))     # clamping C changes nothing
