@@ -27,6 +27,11 @@ class Quad:
     finders: tuple          # (tl, tr, bl) indices into the FinderPatterns
     alternatives: list = None   # other guesses of the fourth corner, tried when the first does not decode
 
+    def scaled(self, f: float) -> "Quad":
+        """The quad in pixels of an image f times larger (pixel edges scale with the image)."""
+        return Quad(self.corners * f, self.size, self.module * f, self.pol, self.finders,
+                    [a * f for a in (self.alternatives or [])])
+
     def with_fourth(self, br: np.ndarray) -> "Quad":
         c = self.corners.copy()
         c[2] = br

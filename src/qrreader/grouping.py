@@ -27,7 +27,10 @@ class Triplet:
     score: float
 
 
-def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS) -> list[Triplet]:
+def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None
+                  ) -> list[Triplet]:
+    """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
+    two codes are dropped (see _legs_cross_gap)."""
     out: list[Triplet] = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
@@ -37,7 +40,60 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS) -> list[
         if len(tri):
             out.extend(_score(fp, idx[tri]))
     out.sort(key=lambda t: t.score)
-    return out[:max_triplets]
+    if dark is None:
+        return out[:max_triplets]
+    # the gap test in score order, a chunk at a time, until enough triplets survive
+    kept: list[Triplet] = []
+    for lo in range(0, len(out), 512):
+        chunk = out[lo:lo + 512]
+        kept.extend(t for t, bad in zip(chunk, _legs_cross_gap(dark, fp, chunk)) if not bad)
+        if len(kept) >= max_triplets:
+            break
+    return kept[:max_triplets]
+
+
+GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
+
+
+def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tris: list[Triplet], samples: int = 64
+                    ) -> np.ndarray:
+    """For each triplet, whether one of its legs (TL-TR, TL-BL) crosses a light band of GAP_MODULES or
+    more: three lines along the leg, at module rows 3.5, 5 and 6.5 (timing pattern side), sampled
+    between the two finder patterns; a band where all three are light. Inside a code the data and the
+    timing pattern break such runs; between two codes of a dense sheet the quiet zones do not. This
+    keeps the grid of a sheet of codes from forming right-angled triplets across neighbours."""
+    h, w = dark.shape
+    flat = dark.ravel()
+    tl = np.array([t.tl for t in tris])
+    tr = np.array([t.tr for t in tris])
+    bl = np.array([t.bl for t in tris])
+    p = np.stack([fp.x, fp.y], axis=1)
+    m = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
+    pol = fp.pol[tl].astype(np.uint8)
+    bad = np.zeros(len(tris), bool)
+    for a_i, b_i, c_i in ((tl, tr, bl), (tl, bl, tr)):
+        a, b, c = p[a_i], p[b_i], p[c_i]
+        leg = b - a
+        length = np.hypot(leg[:, 0], leg[:, 1])
+        mods = length / np.maximum(m, 1e-6)                       # modules between the centres
+        t_dir = leg / np.maximum(length, 1e-6)[:, None]
+        nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
+        side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
+        s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
+        s = s0[:, None] + (1 - 2 * s0)[:, None] * (np.arange(samples) + 0.5)[None, :] / samples
+        empty = np.ones((len(tris), samples), bool)
+        for off in (0.0, 1.5, 3.0):
+            q = a[:, None, :] + s[:, :, None] * leg[:, None, :] + (side * nrm * (off * m)[:, None])[:, None, :]
+            xi = np.clip(q[..., 0].astype(np.int64), 0, w - 1)
+            yi = np.clip(q[..., 1].astype(np.int64), 0, h - 1)
+            empty &= (flat[yi * w + xi] ^ pol[:, None]) == 0
+        # longest run of empty samples: distance to the last non-empty sample, at its largest
+        k = np.arange(samples)
+        last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
+        run = (k[None, :] - last).max(axis=1)
+        run_mod = run * (1 - 2 * s0) * mods / samples
+        bad |= run_mod >= GAP_MODULES
+    return bad
 
 
 def _all_triples(n: int) -> np.ndarray:

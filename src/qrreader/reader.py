@@ -18,6 +18,10 @@ from .opencl import NumpyBackend, OpenCLBackend
 from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid
 from .result import QRCode
 from .threshold import MAX_WINDOW, auto_window, check_window
+
+
+def check_odd(w: int) -> int:
+    return min(max(int(w), 15), MAX_WINDOW) | 1
 from .zbar import ZBar
 
 log = logging.getLogger("qrreader")
@@ -58,6 +62,7 @@ class Reader:
         self._zbar = ZBar()
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_timing: dict = {}
+        self.last_candidates: list = []
 
     @staticmethod
     def _make_backend(backend, device):
@@ -91,13 +96,10 @@ class Reader:
             return self._backend.threshold_scan(*args)
 
     def detect(self, image) -> list[Quad]:
-        """Located code candidates of the first pass (decoded or not), best first: for evaluating the
-        detector alone."""
-        grey = to_grey(image)
-        with self._lock:
-            dark, rows, cols = self._threshold_scan(grey, self.window or auto_window(*grey.shape))
-            fp = find_patterns(rows, cols)
-            return [locate(dark, fp, t) for t in find_triplets(fp, self.max_candidates)]
+        """Every located code candidate that decode() tries (decoded or not), in the order tried: for
+        evaluating the detector alone. After decode(), the same list is in `last_candidates`."""
+        self.decode(image)
+        return list(self.last_candidates)
 
     def decode(self, image) -> list[QRCode]:
         """Every QR code read in the image (HxW grey, HxWx3 BGR or HxWx4 BGRA uint8)."""
@@ -106,28 +108,49 @@ class Reader:
             return self._decode(grey)
 
     def _decode(self, grey: np.ndarray) -> list[QRCode]:
+        """Up to three passes: the frame with the automatic (or given) window; again with a window fitted
+        to finder patterns that no code used; and, when nothing was read in a large frame, the frame
+        scaled down (modules too large for any window, and blur, shrink with it)."""
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0}
         found: list[QRCode] = []
-        window = self.window or auto_window(*grey.shape)
+        self.last_candidates = []
+        h, w = grey.shape
+        plan = [(1, self.window or auto_window(h, w))]
         tried = set()
-        while window is not None and window not in tried and timing["passes"] < 2:
-            tried.add(window)
+        while plan and timing["passes"] < 3:
+            scale, window = plan.pop(0)
+            if (scale, window) in tried:
+                continue
+            tried.add((scale, window))
             timing["passes"] += 1
-            window = self._pass(grey, window, found, timing)
+            want = self._pass(grey, scale, window, found, timing)
             if self.window is not None:
                 break   # a fixed window: one pass
+            if want is not None and scale == 1:
+                if want <= MAX_WINDOW:
+                    plan.append((1, want))
+                else:
+                    f = int(np.ceil(want / (0.8 * MAX_WINDOW)))
+                    plan.append((f, check_odd(want // f)))
+            if not plan and not found and scale == 1 and min(h, w) >= 800:
+                f = int(round(min(h, w) / 600.0))
+                plan.append((f, auto_window(h // f, w // f)))
         self.last_timing = timing
         return found
 
-    def _pass(self, grey, window, found, timing):
-        """One threshold window over the frame; adds what it reads to `found`. Returns the window for
-        another pass when finder patterns are left over whose module size does not suit this window
-        (the finder's 3-module centre must fit in the window; small blurred modules want a small one)."""
+    def _pass(self, grey, scale, window, found, timing):
+        """One threshold window over the frame (scaled down by `scale`); adds what it reads to `found`.
+        Returns the window (in full-resolution pixels) for another pass when finder patterns are left
+        over whose module size does not suit this window (the finder's 3-module centre must fit in the
+        window; small blurred modules want a small one)."""
+        small = grey if scale == 1 else cv2.resize(grey, (grey.shape[1] // scale, grey.shape[0] // scale),
+                                                   interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
-        dark, rows, cols = self._threshold_scan(grey, window)
+        dark, rows, cols = self._threshold_scan(small, window)
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
-        triplets = find_triplets(fp, self.max_candidates)
+        centres = np.stack([fp.x, fp.y], axis=1) * scale           # full-resolution pixels
+        triplets = find_triplets(fp, self.max_candidates, dark)
         t2 = time.perf_counter()
         used: set = set()
         failures = 0
@@ -136,9 +159,9 @@ class Reader:
                 break   # textures make many triplets that are not codes; real ones sort first
             if {t.tl, t.tr, t.bl} & used:
                 continue
-            if any(_inside(c.corners, np.array([fp.x[t.tl], fp.y[t.tl]])) for c in found):
+            if any(_inside(c.corners, centres[t.tl]) for c in found):
                 continue
-            code = self._read_triplet(grey, dark, fp, t)
+            code = self._read_triplet(grey, dark, fp, t, scale)
             if code is None:
                 failures += 1
                 continue
@@ -146,7 +169,7 @@ class Reader:
                 continue
             found.append(code)
             # the finders this code covers (not necessarily the triplet's: see _code_order)
-            used |= set(np.nonzero(_inside_many(code.corners, np.stack([fp.x, fp.y], axis=1)))[0].tolist())
+            used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
         t3 = time.perf_counter()
         timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
         timing["finders_ms"] += 1e3 * (t2 - t1)
@@ -154,20 +177,23 @@ class Reader:
         timing.setdefault("finder_patterns", len(fp))
         timing.setdefault("triplets", len(triplets))
         left = [i for i in range(len(fp)) if i not in used
-                and not any(_inside(c.corners, np.array([fp.x[i], fp.y[i]])) for c in found)]
+                and not any(_inside(c.corners, centres[i]) for c in found)]
         if not left:
             return None
-        want = int(round(6 * float(np.median(fp.module[left])))) | 1
-        want = min(max(want, 15), MAX_WINDOW)
-        if 0.6 * window <= want <= 1.6 * window:
+        want = int(round(6 * float(np.median(fp.module[left])) * scale)) | 1
+        want = max(want, 15)
+        if 0.6 * window * scale <= want <= 1.6 * window * scale:
             return None
         return want
 
-    def _read_triplet(self, grey, dark, fp, t):
+    def _read_triplet(self, grey, dark, fp, t, scale=1):
         """Try the renderings of a triplet's code, most likely first (measured on the zxing sets: the
         plain crop of the first quad reads ~95 % of what is read at all). ZBar reads mirrored codes
         by itself; its corner points then give the code's own corner order and whether it was mirrored."""
         quad = locate(dark, fp, t)
+        if scale != 1:
+            quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
+        self.last_candidates.append(quad)
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
         attempts = [(quad, h) for h in ("crop", "grid", "binarized")]
         attempts += [(quad.with_fourth(br), h) for br in quad.alternatives for h in ("crop", "binarized")]
