@@ -200,17 +200,16 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     B = np.array([fp.x[tr], fp.y[tr]])
     C = np.array([fp.x[bl], fp.y[bl]])
     u, v = B - A, C - A
-    # run widths along rows/columns are stretched by 1/max(|cos|,|sin|) when the code is rotated
-    ang = np.arctan2(u[1], u[0])
-    stretch = max(abs(np.cos(ang)), abs(np.sin(ang)))
-    m = float(np.mean(fp.module[[tl, tr, bl]])) * stretch
-    between = 0.5 * (np.hypot(*u) + np.hypot(*v)) / max(m, 1e-6)
+    # modules between the finder centres along each leg, with each finder's module size along it
+    mu_len = 0.5 * (fp.module_along(tl, u) + fp.module_along(tr, u))
+    mv_len = 0.5 * (fp.module_along(tl, v) + fp.module_along(bl, v))
+    between = 0.5 * (np.hypot(*u) / max(mu_len, 1e-6) + np.hypot(*v) / max(mv_len, 1e-6))
     size = snap_size(between)
     n = size - 7
     mu, mv = u / n, v / n
     # each finder's own module size: under perspective the three differ
     uh, vh = u / np.hypot(*u), v / np.hypot(*v)
-    m_tl, m_tr, m_bl = (float(fp.module[i]) * stretch for i in (tl, tr, bl))
+    m_tl, m_tr, m_bl = (0.5 * float(fp.module_along(i, u) + fp.module_along(i, v)) for i in (tl, tr, bl))
     ring_tl = _ring_corners(dark, A, m_tl, uh, vh, pol)
     ring_tr = _ring_corners(dark, B, m_tr, uh, vh, pol)
     ring_bl = _ring_corners(dark, C, m_bl, uh, vh, pol)

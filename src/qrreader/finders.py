@@ -45,6 +45,17 @@ class FinderPatterns:
     def module(self) -> np.ndarray:
         return 0.5 * (self.module_x + self.module_y)
 
+    def module_along(self, i, d) -> np.ndarray:
+        """Module size of pattern(s) i along image direction(s) d. Row and column runs give the module
+        along x and y (foreshortened differently under perspective); along a slanted direction, the
+        ellipse through both, and undone the stretch that a rotated pattern's runs show
+        (1 / max(|cos|, |sin|) of the angle)."""
+        d = np.asarray(d, np.float64)
+        n = np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)
+        c, s = np.abs(d[..., 0]) / n, np.abs(d[..., 1]) / n
+        mx, my = self.module_x[i], self.module_y[i]
+        return np.maximum(c, s) / np.sqrt((c / mx) ** 2 + (s / my) ** 2)
+
     def take(self, idx) -> "FinderPatterns":
         return FinderPatterns(self.x[idx], self.y[idx], self.module_x[idx], self.module_y[idx],
                               self.pol[idx], self.strength[idx])
@@ -143,7 +154,7 @@ def find_patterns(rows: Hits, cols: Hits) -> FinderPatterns:
     cross = ((rx >= cc.lo[None, :] - tol) & (rx <= cc.hi[None, :] + tol)
              & (cy >= rc.lo[:, None] - tol) & (cy <= rc.hi[:, None] + tol))
     close = (np.abs(rx - cx) <= 2 * tol) & (np.abs(ry - cy) <= 2 * tol)
-    similar = (rw <= 2.0 * cw) & (cw <= 2.0 * rw)
+    similar = (rw <= 3.0 * cw) & (cw <= 3.0 * rw)           # strong perspective foreshortens one way
     same = rc.pol[:, None] == cc.pol[None, :]
     ok = cross & close & similar & same
     ri, ci = np.nonzero(ok)

@@ -145,12 +145,18 @@ def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:
     lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
     cosang = np.einsum("ij,ij->i", u, v) / np.maximum(lu * lv, 1e-9)
     mmin, mmax = mod.min(axis=1), mod.max(axis=1)
-    mmean = mod.mean(axis=1)
-    legs = 0.5 * (lu + lv) / np.maximum(mmean, 1e-9)           # modules between finder centres
+    ia, ib, ic = tri[t, corner], tri[t, (corner + 1) % 3], tri[t, (corner + 2) % 3]
+    # both legs span size - 7 modules: count them with the module size along each leg (perspective
+    # foreshortens one leg in pixels, not in modules)
+    nu = lu / np.maximum(0.5 * (fp.module_along(ia, u) + fp.module_along(ib, u)), 1e-9)
+    nv = lv / np.maximum(0.5 * (fp.module_along(ia, v) + fp.module_along(ic, v)), 1e-9)
+    legs = 0.5 * (nu + nv)
+    nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
     ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
-    ok = ((mmax <= 2.5 * mmin) & (ratio <= 1.8) & (np.abs(cosang) <= 0.6)
+    ok = ((mmax <= 2.5 * mmin) & (nratio <= 1.4) & (ratio <= 3.0) & (np.abs(cosang) <= 0.7)
           & (legs >= 10) & (legs <= 200))
-    score = np.abs(cosang) + (ratio - 1.0) + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0)
+    score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
+             + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     res = []
     for ti in np.nonzero(ok)[0]:
