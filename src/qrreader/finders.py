@@ -129,8 +129,8 @@ def cluster_hits(h: Hits) -> Clusters:
 
 def _keep_plausible(c: Clusters) -> Clusters:
     """A cluster through a finder centre spans about 3 modules (3/7 of the width) of lines; keep those
-    that span at least a fifth of that (blur and noise lose lines), and at least 2 lines."""
-    need = np.maximum(2, 0.2 * 3.0 * c.width / 7.0)
+    that span at least a tenth of that (blur, noise and rotation lose lines), and at least 2 lines."""
+    need = np.maximum(2, 0.1 * 3.0 * c.width / 7.0)
     ok = (c.count >= need) & ((c.hi - c.lo + 1) <= 1.5 * c.width)
     idx = np.nonzero(ok)[0]
     if len(idx) > MAX_CLUSTERS:

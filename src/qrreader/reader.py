@@ -114,6 +114,7 @@ class Reader:
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0}
         found: list[QRCode] = []
         self.last_candidates = []
+        grey = stretch_contrast(grey)
         h, w = grey.shape
         plan = [(1, self.window or auto_window(h, w))]
         tried = set()
@@ -133,8 +134,10 @@ class Reader:
                     f = int(np.ceil(want / (0.8 * MAX_WINDOW)))
                     plan.append((f, check_odd(want // f)))
             if not plan and not found and scale == 1 and min(h, w) >= 800:
-                f = int(round(min(h, w) / 600.0))
-                plan.append((f, auto_window(h // f, w // f)))
+                # about 600 px on the short side; a window of a sixth of it holds the finder centre of a
+                # code that fills the frame, and the averaging removes blur, noise and print texture
+                f = max(2, int(round(min(h, w) / 600.0)))
+                plan.append((f, check_odd(min(h, w) // f // 6)))
         self.last_timing = timing
         return found
 
@@ -224,6 +227,20 @@ class Reader:
         except cv2.error:
             return None
         return self._zbar.read(crop)
+
+
+def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
+    """A frame whose grey levels span less than min_range (between the 0.5 % and 99.5 % points: a dark
+    or washed-out shot) is stretched to the full range. The threshold offset C is in grey levels, so in
+    a frame with 10 levels of contrast nothing would be dark; ZBar likes the contrast too."""
+    hist = cv2.calcHist([grey], [0], None, [256], [0, 256]).ravel()
+    cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
+    lo = int(np.searchsorted(cdf, 0.005))
+    hi = int(np.searchsorted(cdf, 0.995))
+    if hi - lo >= min_range or hi <= lo:
+        return grey
+    lut = np.clip((np.arange(256) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
+    return cv2.LUT(grey, lut)
 
 
 def _code_order(quad: Quad, points: np.ndarray):
