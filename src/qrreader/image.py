@@ -10,8 +10,9 @@ from .errors import ImageFormatError
 def to_grey(image) -> np.ndarray:
     """Return a C-contiguous HxW uint8 grey image.
 
-    Accepts HxW uint8 grey, HxWx1, HxWx3 BGR and HxWx4 BGRA uint8 arrays; anything else raises
-    ImageFormatError naming what was given and what is expected.
+    Accepts HxW uint8 grey, HxWx1, HxWx3 BGR and HxWx4 BGRA uint8 arrays, in any memory layout (views,
+    negative or zero strides, Fortran order, read-only); anything else raises ImageFormatError naming what
+    was given and what is expected. The input is never modified.
     """
     if not isinstance(image, np.ndarray):
         raise ImageFormatError(
@@ -20,17 +21,17 @@ def to_grey(image) -> np.ndarray:
         raise ImageFormatError(
             f"expected dtype uint8, got {image.dtype} with shape {image.shape} "
             "(scale 16-bit or float images to 8 bit first)")
+    if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] in (1, 3, 4))):
+        raise ImageFormatError(
+            f"expected shape HxW, HxWx3 (BGR) or HxWx4 (BGRA), got {image.shape}")
+    if image.shape[0] < 1 or image.shape[1] < 1:   # before cvtColor, which asserts on empty input
+        raise ImageFormatError(f"empty image: shape {image.shape}")
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
     if image.ndim == 2:
         grey = image
-    elif image.ndim == 3 and image.shape[2] == 3:
+    elif image.shape[2] == 3:
         grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGR2GRAY)
-    elif image.ndim == 3 and image.shape[2] == 4:
-        grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGRA2GRAY)
     else:
-        raise ImageFormatError(
-            f"expected shape HxW, HxWx3 (BGR) or HxWx4 (BGRA), got {image.shape}")
-    if grey.shape[0] < 1 or grey.shape[1] < 1:
-        raise ImageFormatError(f"empty image: shape {image.shape}")
+        grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGRA2GRAY)
     return np.ascontiguousarray(grey)
