@@ -61,21 +61,39 @@ class QR(Reader):
         self.r = qrreader.Reader(backend=backend, device=device)
         self.name = label or f"qrreader-{backend}"
         self.info = f"backend={self.r.backend_name}" + (f", device={self.r.device_name}" if self.r.device_name else "")
+        self._calls = []
 
     def decode(self, grey):
+        self._calls = []
         return [c.text for c in self.r.decode(grey)]
+
+    def _watch(self, on: bool):
+        """Collect the backend's own timing of every threshold_scan call of a frame (one per pass)."""
+        be = self.r._backend
+        if not on:
+            be.__dict__.pop("threshold_scan", None)
+            return
+        orig = type(be).threshold_scan.__get__(be)
+
+        def threshold_scan(*a, **k):
+            out = orig(*a, **k)
+            self._calls.append(dict(getattr(be, "last_timing", {}) or {}))
+            return out
+        be.threshold_scan = threshold_scan
 
     def stages(self):
         d = dict(self.r.last_timing)
-        be = getattr(self.r._backend, "last_timing", None)
-        if be:
-            d.update({f"be_{k}": v for k, v in be.items()})
+        for t in self._calls:      # summed over the passes
+            for k, v in t.items():
+                if isinstance(v, (int, float)):
+                    d[f"be_{k}"] = d.get(f"be_{k}", 0) + v
         return d
 
     def set_profiling(self, on: bool):
         f = getattr(self.r._backend, "set_profiling", None)
         if f is not None:
             f(on)
+        self._watch(on)
 
 
 class ZXing(Reader):
@@ -300,10 +318,12 @@ def tables(frames, readers, summ, stages, args, env) -> str:
     if stages:
         L.append("\n## qrreader stage breakdown (profiling queue; best of "
                  f"{args.stage_repeat} extra runs; ms)\n")
-        L.append("threshold_scan = backend call (summed over passes); inside it for OpenCL: upload, kernels "
-                 "(event times: rows = row sums, cols = column threshold (+ column scan), scan = finder scan), "
-                 "readback (dark image + hits), host = hit sorting/splitting; finders = clustering + triplets; "
-                 "corners_decode = corners, crops and ZBar.\n")
+        L.append("All columns summed over the passes. threshold_scan = the backend call as the reader times it; "
+                 "inside it for OpenCL: upload (event time), kernels (event times; rows = row sums, cols = column "
+                 "threshold (CPU layout: with the column scan fused in), scan = finder scan), readback = host time "
+                 "from the counter being ready to the dark image and hits copied out, host = sorting/splitting the "
+                 "hits; for NumPy: threshold + scan. finders = clustering + triplets; corners_decode = corners, "
+                 "crops and ZBar. FPs / triplets: of the first pass.\n")
         L.append("| frame | reader | wall | passes | threshold_scan | upload | kernels | readback | host | "
                  "finders | corners_decode | FPs | triplets |")
         L.append("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -316,9 +336,13 @@ def tables(frames, readers, summ, stages, args, env) -> str:
                 kd = ""
                 if any(k.startswith("be_k_") for k in s):
                     kd = " (" + " ".join(f"{k[5:-3]} {s[k]:.2f}" for k in s if k.startswith("be_k_")) + ")"
+                if "be_threshold_ms" in s:        # NumPy backend: threshold + scan in the kernels column
+                    kern = None
+                    kd = f"threshold {s['be_threshold_ms']:.2f} + scan {s['be_scan_ms']:.2f}"
                 L.append(f"| {f['name']} | {r.name} | {s['wall_ms']:.1f} | {s.get('passes')} | "
                          f"{s.get('threshold_scan_ms', 0):.1f} | {fmt(s.get('be_upload_ms'), 2)} | "
-                         f"{fmt(kern, 2)}{kd} | {fmt(s.get('be_readback_ms'), 2)} | {fmt(s.get('be_host_ms'), 2)} | "
+                         f"{fmt(kern, 2) if kern is not None else ''}{kd} | "
+                         f"{fmt(s.get('be_readback_host_ms'), 2)} | {fmt(s.get('be_host_ms'), 2)} | "
                          f"{s.get('finders_ms', 0):.1f} | {s.get('corners_decode_ms', 0):.1f} | "
                          f"{s.get('finder_patterns', '–')} | {s.get('triplets', '–')} |")
     L.append("\n## Issue 5 targets (this run)\n")
@@ -332,9 +356,9 @@ def targets(frames, readers, summ):
     if not qrs or not any(r.name == "zxingcpp" for r in readers) or not any(r.name == "zbar" for r in readers):
         return ["(needs qrreader, zxingcpp and zbar in --readers)"]
     for f in frames:
-        if f["group"] == "photos":
+        k = {"1920x1080": 1.0, "3840x2160": 1.5}.get(f["group"])
+        if k is None:       # the issue sets targets for 1080p and (within 1.5x) 4K only
             continue
-        k = 1.0 if f["group"] == "1920x1080" else 1.5
         zx = summ[(f["name"], "zxingcpp")]["best_ms"]
         zb = summ[(f["name"], "zbar")]["best_ms"]
         best = min(qrs, key=lambda n: summ[(f["name"], n)]["best_ms"])
@@ -360,7 +384,7 @@ def chart(frames, readers, summ, path: Path, machine: str):
     for f in frames:
         if f["group"] not in groups:
             groups.append(f["group"])
-    fig, axes = plt.subplots(1, len(groups), figsize=(5.5 * len(groups), 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(groups), figsize=(max(7.0, 5.5 * len(groups)), 4.6), squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, g in zip(axes[0], groups):
         fs = [f for f in frames if f["group"] == g]
@@ -381,7 +405,7 @@ def chart(frames, readers, summ, path: Path, machine: str):
         ax.set_title(g)
         ax.grid(axis="y", alpha=0.3, which="both")
     axes[0][0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(f"QR reading time per frame: qrreader (NumPy, OpenCL) vs ZBar, zxing-cpp, OpenCV — {machine}",
+    fig.suptitle(f"QR reading time per frame: qrreader (NumPy, OpenCL) vs ZBar, zxing-cpp, OpenCV\n{machine}",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=130)

@@ -64,6 +64,7 @@ inline void scan_segment(__global const uchar *p, const int step, const int n, c
     int i = q + 1;
     for (;;) {
         // next boundary: the first pixel from i on that differs from cur
+#ifndef QR_NO_SKIP8     // defined only to measure what skipping eight pixels at a time buys
         if (step == 1) {
             const ulong pat = cur ? 0x0101010101010101UL : 0UL;
             while (i + 7 <= lim) {
@@ -79,6 +80,7 @@ inline void scan_segment(__global const uchar *p, const int step, const int n, c
                 i += 8;
             }
         }
+#endif
         while (i <= lim && p[(size_t)i * step] == cur) ++i;
         if (i > b) break;
         // the run [run_start, i) of colour cur has ended (at a pixel of the other colour, or at the line's end)
@@ -123,72 +125,106 @@ __kernel void finder_scan(__global const uchar *dark, __global const uchar *cols
     }
 }
 
+#ifndef QR_CPU_VECS
+#define QR_CPU_VECS 2      // int8 vectors per work-item of threshold_cols_scan: 8 * QR_CPU_VECS columns
+#endif
+#define QR_NC (8 * QR_CPU_VECS)
+
 __kernel void threshold_cols_scan(__global const uchar *grey, __global const ushort *rowsum,
                                   __global uchar *dark, const int width, const int height,
                                   const int radius, const int c, const int tol1, const int tolc,
                                   const int max_hits, __global int *counter, __global int4 *hits,
                                   const int capacity)
 {
-    const int x0 = 8 * get_global_id(0);
+    const int x0 = QR_NC * get_global_id(0);
     if (x0 >= width) return;
-    if (x0 + 8 > width) {                      // the last, partial group of columns: threshold, then scan
+    if (x0 + QR_NC > width) {                  // the last, partial group of columns: threshold, then scan
         for (int x = x0; x < width; ++x) {
-            threshold_column(grey, rowsum, dark, 0, width, height, radius, c, x, 0, height);
+            threshold_column(grey, rowsum, dark, width, height, radius, c, x, 0, height);
             scan_segment(dark + x, width, height, 0, height, height + x, tol1, tolc, max_hits, counter, hits,
                          capacity);
         }
         return;
     }
-    const int8 xs = x0 + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
-    const int8 cols = min(xs + radius, width - 1) - max(xs - radius, 0) + 1;
-    int8 sum = 0;
+    int8 cols[QR_CPU_VECS], sum[QR_CPU_VECS];
+    uchar8 prev[QR_CPU_VECS], d[QR_CPU_VECS];
+#pragma unroll
+    for (int v = 0; v < QR_CPU_VECS; ++v) {
+        const int8 xs = x0 + 8 * v + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
+        cols[v] = min(xs + radius, width - 1) - max(xs - radius, 0) + 1;
+        sum[v] = 0;
+        prev[v] = (uchar8)0;
+    }
     const int hi = min(radius, height - 1);
-    for (int y = 0; y <= hi; ++y) sum += convert_int8(vload8(0, rowsum + (size_t)y * width + x0));
-    // run state per column
-    int L[5][8], start[8], nruns[8], found[8];
-    for (int k = 0; k < 8; ++k) {
-        L[0][k] = L[1][k] = L[2][k] = L[3][k] = L[4][k] = 0;
+    for (int y = 0; y <= hi; ++y) {
+#pragma unroll
+        for (int v = 0; v < QR_CPU_VECS; ++v)
+            sum[v] += convert_int8(vload8(0, rowsum + (size_t)y * width + x0 + 8 * v));
+    }
+    // run state per column: the last four run lengths, the current run's start, runs so far, hits so far
+    int L1[QR_NC], L2[QR_NC], L3[QR_NC], L4[QR_NC], start[QR_NC], nruns[QR_NC], found[QR_NC];
+    for (int k = 0; k < QR_NC; ++k) {
+        L1[k] = L2[k] = L3[k] = L4[k] = 0;
         start[k] = 0; nruns[k] = 0; found[k] = 0;
     }
-    uchar8 prev = (uchar8)0;
     for (int y = 0; y <= height; ++y) {
-        uchar8 d;
         if (y < height) {
             const int rows = min(y + radius, height - 1) - max(y - radius, 0) + 1;
             const size_t i = (size_t)y * width + x0;
-            const int8 g = convert_int8(vload8(0, grey + i));
-            d = convert_uchar8(-((g + c) * (rows * cols) < sum));
-            vstore8(d, 0, dark + i);
             const int add = y + radius + 1;
             const int sub = y - radius;
-            if (add < height) sum += convert_int8(vload8(0, rowsum + (size_t)add * width + x0));
-            if (sub >= 0) sum -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0));
-            if (y == 0) { prev = d; continue; }
+#pragma unroll
+            for (int v = 0; v < QR_CPU_VECS; ++v) {
+                const int8 g = convert_int8(vload8(0, grey + i + 8 * v));
+                d[v] = convert_uchar8(-((g + c) * (rows * cols[v]) < sum[v]));
+                vstore8(d[v], 0, dark + i + 8 * v);
+                if (add < height) sum[v] += convert_int8(vload8(0, rowsum + (size_t)add * width + x0 + 8 * v));
+                if (sub >= 0) sum[v] -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0 + 8 * v));
+            }
+            if (y == 0) {
+#pragma unroll
+                for (int v = 0; v < QR_CPU_VECS; ++v) prev[v] = d[v];
+                continue;
+            }
         } else {
-            d = prev ^ (uchar8)1;                 // the line's end ends every column's last run
+#pragma unroll
+            for (int v = 0; v < QR_CPU_VECS; ++v) d[v] = prev[v] ^ (uchar8)1;   // the end of every column
         }
-        uchar ch[8];
-        vstore8(d ^ prev, 0, ch);
-        if (any(d != prev)) {
-            for (int k = 0; k < 8; ++k) {
-                if (!ch[k]) continue;
-                // the run [start, y) of column x0 + k has ended
+#pragma unroll
+        for (int v = 0; v < QR_CPU_VECS; ++v) {
+            // lanes whose pixel differs from the one above: one bit (bit 0 of the lane's byte) each
+#ifdef __ENDIAN_LITTLE__
+            ulong x = as_ulong(d[v] ^ prev[v]);
+            const ulong dv = as_ulong(d[v]);
+            while (x != 0) {
+                const int bit = (int)popcount((x & (~x + 1UL)) - 1UL);     // lowest set bit = lowest lane
+                const int k = 8 * v + (bit >> 3);
+                x &= x - 1UL;
+                const int pol = (int)((dv >> bit) & 1UL);
+#else
+            uchar ch[8], dc[8];
+            vstore8(d[v] ^ prev[v], 0, ch);
+            vstore8(d[v], 0, dc);
+            for (int kk = 0; kk < 8; ++kk) {
+                if (!ch[kk]) continue;
+                const int k = 8 * v + kk;
+                const int pol = dc[kk];
+#endif
+                // the run [start, y) of column x0 + k has ended; it had the old colour 1 - d, and so has the
+                // oldest of the five: pol = d
                 const int l4 = y - start[k];
-                const int l0 = L[1][k], l1 = L[2][k], l2 = L[3][k], l3 = L[4][k];
-                L[0][k] = l0; L[1][k] = l1; L[2][k] = l2; L[3][k] = l3; L[4][k] = l4;
+                const int l0 = L1[k], l1 = L2[k], l2 = L3[k], l3 = L4[k];
+                L1[k] = l1; L2[k] = l2; L3[k] = l3; L4[k] = l4;
                 if (++nruns[k] >= 5) {
                     const int t = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
                     if (t && found[k] < max_hits) {
-                        // the ended run's colour is the old one, prev; the oldest run has the same colour
-                        const uchar pc[8] = {prev.s0, prev.s1, prev.s2, prev.s3, prev.s4, prev.s5, prev.s6, prev.s7};
-                        emit_hit(counter, hits, capacity, height + x0 + k, 2 * (start[k] - l3) - l2, t,
-                                 1 - (int)pc[k]);
+                        emit_hit(counter, hits, capacity, height + x0 + k, 2 * (start[k] - l3) - l2, t, pol);
                         ++found[k];
                     }
                 }
                 start[k] = y;
             }
+            prev[v] = d[v];
         }
-        prev = d;
     }
 }

@@ -5,8 +5,8 @@
 //                    src/qrreader/threshold.py.
 // Each line can be cut into segments of seglen pixels, one work-item per segment (GPUs want many work-items;
 // a segment starts with the window sum at its first pixel). seglen >= the line length: one work-item per line.
-// threshold_cols_vec (CPU devices) does 8 adjacent columns per work-item with int8 vectors and also writes
-// the transposed image (column-major) so that the column finder scan reads contiguous memory.
+// CPU devices use threshold_cols_scan (kernels/finder_scan.cl) instead of threshold_cols: 8 columns per
+// work-item with int8 vectors, the column finder scan fused in.
 
 __kernel void box_rows(__global const uchar *grey, __global ushort *rowsum,
                        const int width, const int height, const int radius, const int seglen,
@@ -33,9 +33,9 @@ __kernel void box_rows(__global const uchar *grey, __global ushort *rowsum,
     }
 }
 
-// one column x, rows [y0, y1); writes dark, and darkT (column-major) when darkT is not null
+// one column x, rows [y0, y1)
 inline void threshold_column(__global const uchar *grey, __global const ushort *rowsum, __global uchar *dark,
-                             __global uchar *darkT, const int width, const int height, const int radius,
+                             const int width, const int height, const int radius,
                              const int c, const int x, const int y0, const int y1)
 {
     const int cols = min(x + radius, width - 1) - max(x - radius, 0) + 1;
@@ -47,7 +47,6 @@ inline void threshold_column(__global const uchar *grey, __global const ushort *
         const size_t i = (size_t)y * width + x;
         const uchar d = ((int)grey[i] + c) * (rows * cols) < sum ? 1 : 0;
         dark[i] = d;
-        if (darkT) darkT[(size_t)x * height + y] = d;
         const int add = y + radius + 1;
         const int sub = y - radius;
         if (add < height) sum += rowsum[(size_t)add * width + x];
@@ -64,37 +63,5 @@ __kernel void threshold_cols(__global const uchar *grey, __global const ushort *
     if (gid >= width * nseg) return;
     const int x = gid % width;                 // adjacent work-items: adjacent columns (coalesced)
     const int y0 = (gid / width) * seglen;
-    threshold_column(grey, rowsum, dark, 0, width, height, radius, c, x, y0, min(y0 + seglen, height));
-}
-
-__kernel void threshold_cols_vec(__global const uchar *grey, __global const ushort *rowsum,
-                                 __global uchar *dark, __global uchar *darkT, const int width,
-                                 const int height, const int radius, const int c)
-{
-    const int x0 = 8 * get_global_id(0);
-    if (x0 >= width) return;
-    if (x0 + 8 > width) {                      // the last, partial group of columns
-        for (int x = x0; x < width; ++x)
-            threshold_column(grey, rowsum, dark, darkT, width, height, radius, c, x, 0, height);
-        return;
-    }
-    const int8 xs = x0 + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
-    const int8 cols = min(xs + radius, width - 1) - max(xs - radius, 0) + 1;
-    int8 sum = 0;
-    const int hi = min(radius, height - 1);
-    for (int y = 0; y <= hi; ++y) sum += convert_int8(vload8(0, rowsum + (size_t)y * width + x0));
-    __global uchar *t = darkT + (size_t)x0 * height;
-    for (int y = 0; y < height; ++y) {
-        const int rows = min(y + radius, height - 1) - max(y - radius, 0) + 1;
-        const size_t i = (size_t)y * width + x0;
-        const int8 g = convert_int8(vload8(0, grey + i));
-        const uchar8 d = convert_uchar8(-((g + c) * (rows * cols) < sum));
-        vstore8(d, 0, dark + i);
-        t[y] = d.s0; t[height + y] = d.s1; t[2 * height + y] = d.s2; t[3 * height + y] = d.s3;
-        t[4 * height + y] = d.s4; t[5 * height + y] = d.s5; t[6 * height + y] = d.s6; t[7 * height + y] = d.s7;
-        const int add = y + radius + 1;
-        const int sub = y - radius;
-        if (add < height) sum += convert_int8(vload8(0, rowsum + (size_t)add * width + x0));
-        if (sub >= 0) sum -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0));
-    }
+    threshold_column(grey, rowsum, dark, width, height, radius, c, x, y0, min(y0 + seglen, height));
 }

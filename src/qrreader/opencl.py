@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 import os
 import threading
+from collections import OrderedDict
 import time
 
 import numpy as np
@@ -82,8 +83,18 @@ LAYOUT_ENV = "QRREADER_OPENCL_LAYOUT"
 LAYOUTS = ("cpu", "gpu")
 GPU_SEGMENTS = {"rows": 128, "cols": 64, "scan_rows": 128, "scan_cols": 64}   # pixels per work-item
 GPU_LOCAL = 64
+MAX_SHAPES = 3     # frame sizes whose buffers are kept
+CPU_COLUMNS = 16   # columns per work-item of threshold_cols_scan (8 * QR_CPU_VECS in kernels/finder_scan.cl)
 CPU_LOCAL = (1, 8, 8)   # rows, columns, scan. PoCL: without a local size it may put a whole launch
                         # into one work-group (one thread)
+
+
+class _FrameBuffers:
+    """The buffers of one frame size."""
+
+    def __init__(self):
+        self.pinned = []
+        self.capacity = 0
 
 
 class OpenCLBackend:
@@ -128,8 +139,7 @@ class OpenCLBackend:
         self._k_cols_scan = self.program.threshold_cols_scan
         self.cpu_local = CPU_LOCAL
         self._k_scan = self.program.finder_scan
-        self._shape = None
-        self._capacity = 0
+        self._sets: OrderedDict = OrderedDict()     # (h, w) -> _FrameBuffers
         self.last_timing: dict = {}
 
     def set_profiling(self, on: bool = True):
@@ -157,47 +167,55 @@ class OpenCLBackend:
                 _programs[key] = prog
         return prog
 
-    def _host_array(self, shape, dtype):
+    def _host_array(self, bufs, shape, dtype):
         """Pinned host memory (GPU layout): an ALLOC_HOST_PTR buffer mapped once, kept mapped."""
         cl = self._cl
         nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
         buf = cl.Buffer(self.ctx, cl.mem_flags.ALLOC_HOST_PTR | cl.mem_flags.READ_WRITE, max(nbytes, 1))
         arr, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ | cl.map_flags.WRITE, 0, shape, dtype)
-        self._pinned.append(buf)
+        bufs.pinned.append(buf)
         return arr
 
-    def _buffers(self, h: int, w: int, capacity: int | None = None):
-        """(Re)allocate device and host buffers only when the frame size changes (or the hit buffer
-        overflowed)."""
-        if self._shape == (h, w) and (capacity is None or capacity <= self._capacity):
-            return
+    def _buffers(self, h: int, w: int, capacity: int | None = None) -> "_FrameBuffers":
+        """Device and host buffers of one frame size, allocated once and kept for the last MAX_SHAPES sizes
+        (the reader's passes may alternate between the full and a scaled-down frame); the hit buffer grows
+        when a frame overflowed it."""
         cl = self._cl
         mf = cl.mem_flags
         host = mf.ALLOC_HOST_PTR if self.layout == "cpu" else 0
-        if self._shape != (h, w):
-            self._pinned = []
-            self.d_grey = cl.Buffer(self.ctx, mf.READ_ONLY | host, h * w)
-            self.d_rowsum = cl.Buffer(self.ctx, mf.READ_WRITE, 2 * h * w)
-            self.d_dark = cl.Buffer(self.ctx, mf.READ_WRITE | host, h * w)
-            self.d_counter = cl.Buffer(self.ctx, mf.READ_WRITE | host, 4)
+        b = self._sets.get((h, w))
+        if b is None:
+            b = _FrameBuffers()
+            b.d_grey = cl.Buffer(self.ctx, mf.READ_ONLY | host, h * w)
+            b.d_rowsum = cl.Buffer(self.ctx, mf.READ_WRITE, 2 * h * w)
+            b.d_dark = cl.Buffer(self.ctx, mf.READ_WRITE | host, h * w)
+            b.d_counter = cl.Buffer(self.ctx, mf.READ_WRITE | host, 4)
             if self.layout == "gpu":
-                self.h_grey = self._host_array((h, w), np.uint8)
-                self.h_dark = self._host_array((h, w), np.uint8)
-                self.h_counter = self._host_array((1,), np.int32)
-            self._shape = (h, w)
-            self._capacity = 0
+                b.h_grey = self._host_array(b, (h, w), np.uint8)
+                b.h_dark = self._host_array(b, (h, w), np.uint8)
+                b.h_counter = self._host_array(b, (1,), np.int32)
+            self._sets[(h, w)] = b
+            while len(self._sets) > MAX_SHAPES:
+                self._sets.popitem(last=False)
+        else:
+            self._sets.move_to_end((h, w))
         cap = max(capacity or 0, self.hits_per_line * (h + w), 1)
-        if cap > self._capacity:
-            self.d_hits = cl.Buffer(self.ctx, mf.READ_WRITE | host, 16 * cap)
+        if cap > b.capacity:
+            b.d_hits = cl.Buffer(self.ctx, mf.READ_WRITE | host, 16 * cap)
             if self.layout == "gpu":
-                self.h_hits = self._host_array((cap, 4), np.int32)
-            self._capacity = cap
+                b.h_hits = self._host_array(b, (cap, 4), np.int32)
+            b.capacity = cap
+        return b
 
     @staticmethod
     def _global(n: int, local):
         return (max(1, -(-n // local) * local),) if local else (max(1, n),)
 
-    def _enqueue(self, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=True):
+    @staticmethod
+    def _local(local):
+        return (local,) if local else None
+
+    def _enqueue(self, b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=True):
         """Enqueue the kernels; returns their events (rows, cols, scan)."""
         i32 = np.int32
         q = self.queue
@@ -207,31 +225,31 @@ class OpenCLBackend:
         if self.layout == "cpu":
             lr, lc, ls = self.cpu_local
             if rows_and_threshold:
-                ev.append(self._k_rows(q, self._global(h, lr), (lr,), self.d_grey, self.d_rowsum,
-                                       i32(w), i32(h), i32(r), i32(w), self.d_counter))
-                ev.append(self._k_cols_scan(q, self._global(-(-w // 8), lc), (lc,), self.d_grey, self.d_rowsum,
-                                            self.d_dark, i32(w), i32(h), i32(r), i32(c), i32(tol1), i32(tolc), mh,
-                                            self.d_counter, self.d_hits, i32(self._capacity)))
+                ev.append(self._k_rows(q, self._global(h, lr), self._local(lr), b.d_grey, b.d_rowsum,
+                                       i32(w), i32(h), i32(r), i32(w), b.d_counter))
+                ev.append(self._k_cols_scan(q, self._global(-(-w // CPU_COLUMNS), lc), self._local(lc), b.d_grey, b.d_rowsum,
+                                            b.d_dark, i32(w), i32(h), i32(r), i32(c), i32(tol1), i32(tolc), mh,
+                                            b.d_counter, b.d_hits, i32(b.capacity)))
                 do_cols = 0
             else:       # a rescan after an overflow: the columns again too
                 do_cols = 1
-            ev.append(self._k_scan(q, self._global(h + w * do_cols, ls), (ls,), self.d_dark, self.d_dark, i32(w),
+            ev.append(self._k_scan(q, self._global(h + w * do_cols, ls), self._local(ls), b.d_dark, b.d_dark, i32(w),
                                    i32(h), i32(1), i32(w), i32(w), i32(h), i32(1), i32(do_cols), i32(tol1),
-                                   i32(tolc), mh, self.d_counter, self.d_hits, i32(self._capacity)))
+                                   i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
         else:
             s = self.segments
             loc = GPU_LOCAL
             if rows_and_threshold:
                 n_rows = h * -(-w // s["rows"])
-                ev.append(self._k_rows(q, self._global(n_rows, loc), (loc,), self.d_grey, self.d_rowsum, i32(w),
-                                       i32(h), i32(r), i32(s["rows"]), self.d_counter))
+                ev.append(self._k_rows(q, self._global(n_rows, loc), (loc,), b.d_grey, b.d_rowsum, i32(w),
+                                       i32(h), i32(r), i32(s["rows"]), b.d_counter))
                 n_cols = w * -(-h // s["cols"])
-                ev.append(self._k_cols(q, self._global(n_cols, loc), (loc,), self.d_grey, self.d_rowsum,
-                                       self.d_dark, i32(w), i32(h), i32(r), i32(c), i32(s["cols"])))
+                ev.append(self._k_cols(q, self._global(n_cols, loc), (loc,), b.d_grey, b.d_rowsum,
+                                       b.d_dark, i32(w), i32(h), i32(r), i32(c), i32(s["cols"])))
             n_scan = h * -(-w // s["scan_rows"]) + w * -(-h // s["scan_cols"])
-            ev.append(self._k_scan(q, self._global(n_scan, loc), (loc,), self.d_dark, self.d_dark, i32(w), i32(h),
+            ev.append(self._k_scan(q, self._global(n_scan, loc), (loc,), b.d_dark, b.d_dark, i32(w), i32(h),
                                    i32(1), i32(w), i32(s["scan_rows"]), i32(s["scan_cols"]), i32(1), i32(1),
-                                   i32(tol1), i32(tolc), mh, self.d_counter, self.d_hits, i32(self._capacity)))
+                                   i32(tol1), i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
         return ev
 
     def threshold_scan(self, grey: np.ndarray, window: int, c: int, tol1: int, tolc: int, max_hits: int):
@@ -248,29 +266,29 @@ class OpenCLBackend:
         cl = self._cl
         t0 = time.perf_counter()
         h, w = grey.shape
-        self._buffers(h, w)
+        b = self._buffers(h, w)
         q = self.queue
         mf = cl.map_flags
         dark = np.empty((h, w), np.uint8)
         if self.layout == "cpu":
-            e_up = cl.enqueue_copy(q, self.d_grey, grey, is_blocking=False)
-            ev = self._enqueue(h, w, window, c, tol1, tolc, max_hits)
-            cnt, e_cnt = cl.enqueue_map_buffer(q, self.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
+            e_up = cl.enqueue_copy(q, b.d_grey, grey, is_blocking=False)
+            ev = self._enqueue(b, h, w, window, c, tol1, tolc, max_hits)
+            cnt, e_cnt = cl.enqueue_map_buffer(q, b.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
             t1 = time.perf_counter()
             e_cnt.wait()
             n = int(cnt[0])
             del cnt
             t2 = time.perf_counter()
-            if n > self._capacity:                       # overflow: a larger hit buffer, scan again
-                self._buffers(h, w, 2 * n)
-                cl.enqueue_fill_buffer(q, self.d_counter, np.int32(0), 0, 4)
-                ev += self._enqueue(h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
-                cnt, e_cnt = cl.enqueue_map_buffer(q, self.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
+            if n > b.capacity:                       # overflow: a larger hit buffer, scan again
+                b = self._buffers(h, w, 2 * n)
+                cl.enqueue_fill_buffer(q, b.d_counter, np.int32(0), 0, 4)
+                ev += self._enqueue(b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                cnt, e_cnt = cl.enqueue_map_buffer(q, b.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
                 e_cnt.wait()
                 n = int(cnt[0])
                 del cnt
-            m_dark, e_d = cl.enqueue_map_buffer(q, self.d_dark, mf.READ, 0, (h, w), np.uint8)
-            m_hits, e_h = cl.enqueue_map_buffer(q, self.d_hits, mf.READ, 0, (max(n, 1), 4), np.int32)
+            m_dark, e_d = cl.enqueue_map_buffer(q, b.d_dark, mf.READ, 0, (h, w), np.uint8)
+            m_hits, e_h = cl.enqueue_map_buffer(q, b.d_hits, mf.READ, 0, (max(n, 1), 4), np.int32)
             e_h.wait()
             e_d.wait()
             np.copyto(dark, m_dark)
@@ -278,27 +296,27 @@ class OpenCLBackend:
             del m_dark, m_hits                             # pyopencl unmaps when the arrays go
             e_rb = (e_d, e_h)
         else:
-            np.copyto(self.h_grey, grey)
-            e_up = cl.enqueue_copy(q, self.d_grey, self.h_grey, is_blocking=False)
-            ev = self._enqueue(h, w, window, c, tol1, tolc, max_hits)
-            e_d = cl.enqueue_copy(q, self.h_dark, self.d_dark, is_blocking=False)
-            e_cnt = cl.enqueue_copy(q, self.h_counter, self.d_counter, is_blocking=False)
+            np.copyto(b.h_grey, grey)
+            e_up = cl.enqueue_copy(q, b.d_grey, b.h_grey, is_blocking=False)
+            ev = self._enqueue(b, h, w, window, c, tol1, tolc, max_hits)
+            e_d = cl.enqueue_copy(q, b.h_dark, b.d_dark, is_blocking=False)
+            e_cnt = cl.enqueue_copy(q, b.h_counter, b.d_counter, is_blocking=False)
             t1 = time.perf_counter()
             e_cnt.wait()
-            n = int(self.h_counter[0])
+            n = int(b.h_counter[0])
             t2 = time.perf_counter()
-            if n > self._capacity:
-                self._buffers(h, w, 2 * n)
-                cl.enqueue_fill_buffer(q, self.d_counter, np.int32(0), 0, 4)
-                ev += self._enqueue(h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
-                cl.enqueue_copy(q, self.h_counter, self.d_counter, is_blocking=True)
-                n = int(self.h_counter[0])
-            e_h = cl.enqueue_copy(q, self.h_hits[:max(n, 1)], self.d_hits, is_blocking=False) if n else None
+            if n > b.capacity:
+                b = self._buffers(h, w, 2 * n)
+                cl.enqueue_fill_buffer(q, b.d_counter, np.int32(0), 0, 4)
+                ev += self._enqueue(b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                cl.enqueue_copy(q, b.h_counter, b.d_counter, is_blocking=True)
+                n = int(b.h_counter[0])
+            e_h = cl.enqueue_copy(q, b.h_hits[:max(n, 1)], b.d_hits, is_blocking=False) if n else None
             e_d.wait()
             if e_h is not None:
                 e_h.wait()
-            np.copyto(dark, self.h_dark)
-            rec = self.h_hits[:n].copy()
+            np.copyto(dark, b.h_dark)
+            rec = b.h_hits[:n].copy()
             e_rb = (e_d, e_h) if e_h is not None else (e_d,)
         t3 = time.perf_counter()
         row_hits, col_hits = split_hits(rec, h, w, max_hits)
@@ -343,12 +361,23 @@ def split_hits(rec: np.ndarray, h: int, w: int, max_hits: int):
 
 
 class NumpyBackend:
+    """Stages 1-2 on the host: threshold.threshold (OpenCV box filter, float32 compare) and scan.scan
+    (vectorized run-length scan), bit-identical to the kernels."""
+
     name = "numpy"
     device_name = None
+
+    def __init__(self):
+        self.last_timing: dict = {}
 
     def threshold_scan(self, grey, window, c, tol1, tolc, max_hits):
         from .scan import scan
         from .threshold import threshold
+        t0 = time.perf_counter()
         dark = threshold(grey, window, c)
+        t1 = time.perf_counter()
         rows, cols = scan(dark, tol1, tolc, max_hits)
+        t2 = time.perf_counter()
+        self.last_timing = {"total_ms": 1e3 * (t2 - t0), "threshold_ms": 1e3 * (t1 - t0), "scan_ms": 1e3 * (t2 - t1),
+                            "hits": len(rows) + len(cols)}
         return dark, rows, cols

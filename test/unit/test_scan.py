@@ -203,9 +203,13 @@ def test_opencl_buffers_are_reused_and_results_owned_by_the_caller(opencl_reader
     b = np.ascontiguousarray(a[::-1])
     d_a, _, _ = be.threshold_scan(a, 33, 10, 5, 8, 64)
     keep = d_a.copy()
-    buf = be.d_dark
+    buf = be._buffers(*a.shape).d_dark
     be.threshold_scan(b, 33, 10, 5, 8, 64)
-    assert be.d_dark is buf                 # same size: no new device buffers
+    assert be._buffers(*a.shape).d_dark is buf      # same size: no new device buffers
+    small = np.ascontiguousarray(a[::2, ::2])
+    be.threshold_scan(small, 15, 10, 5, 8, 64)      # a scaled-down pass in between keeps them too
+    be.threshold_scan(a, 33, 10, 5, 8, 64)
+    assert be._buffers(*a.shape).d_dark is buf
     assert np.array_equal(d_a, keep)        # the earlier result was not overwritten
     t = be.last_timing
     assert {"k_rows_ms", "k_cols_ms", "k_scan_ms", "kernels_ms", "upload_ms"} <= set(t)
