@@ -31,32 +31,44 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
                   ) -> list[Triplet]:
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
     two codes are dropped (see _legs_cross_gap)."""
-    out: list[Triplet] = []
+    parts = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
         if len(idx) < 3:
             continue
         tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx)
         if len(tri):
-            out.extend(_score(fp, idx[tri]))
-    out.sort(key=lambda t: t.score)
+            parts.append(_score(fp, idx[tri]))
+    if not parts:
+        return []
+    tl, tr, bl, score = (np.concatenate(x) for x in zip(*parts))
+    order = np.argsort(score, kind="stable")
     if dark is None:
-        return out[:max_triplets]
-    # the gap test in score order, a chunk at a time, until enough triplets survive
-    kept: list[Triplet] = []
-    for lo in range(0, len(out), 512):
-        chunk = out[lo:lo + 512]
-        kept.extend(t for t, bad in zip(chunk, _legs_cross_gap(dark, fp, chunk)) if not bad)
-        if len(kept) >= max_triplets:
-            break
-    return kept[:max_triplets]
+        order = order[:max_triplets]
+    else:
+        # the gap test in score order, a chunk at a time, until enough triplets survive
+        kept = []
+        for lo in range(0, min(len(order), MAX_GAP_TESTS), 512):
+            chunk = order[lo:lo + 512]
+            kept.append(chunk[~_legs_cross_gap(dark, fp, tl[chunk], tr[chunk], bl[chunk])])
+            if sum(len(k) for k in kept) >= max_triplets:
+                break
+        order = np.concatenate(kept)[:max_triplets] if kept else order[:0]
+    return [Triplet(int(tl[i]), int(tr[i]), int(bl[i]), float(score[i])) for i in order]
 
 
+def _all_triples(n: int) -> np.ndarray:
+    i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
+    m = (i < j) & (j < k)
+    return np.stack([i[m], j[m], k[m]], axis=1)
+
+
+MAX_GAP_TESTS = 8192   # triplets gap-tested per frame, best first: bounds the cost on textures
 GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
 
-def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tris: list[Triplet], samples: int = 64
-                    ) -> np.ndarray:
+def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np.ndarray, bl: np.ndarray,
+                    samples: int = 64) -> np.ndarray:
     """For each triplet, whether one of its legs (TL-TR, TL-BL) crosses a light band of GAP_MODULES or
     more: three lines along the leg, at module rows 3.5, 5 and 6.5 (timing pattern side), sampled
     between the two finder patterns; a band where all three are light. Inside a code the data and the
@@ -64,13 +76,11 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tris: list[Triplet], s
     keeps the grid of a sheet of codes from forming right-angled triplets across neighbours."""
     h, w = dark.shape
     flat = dark.ravel()
-    tl = np.array([t.tl for t in tris])
-    tr = np.array([t.tr for t in tris])
-    bl = np.array([t.bl for t in tris])
+    n = len(tl)
     p = np.stack([fp.x, fp.y], axis=1)
     m = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
     pol = fp.pol[tl].astype(np.uint8)
-    bad = np.zeros(len(tris), bool)
+    bad = np.zeros(n, bool)
     for a_i, b_i, c_i in ((tl, tr, bl), (tl, bl, tr)):
         a, b, c = p[a_i], p[b_i], p[c_i]
         leg = b - a
@@ -81,7 +91,7 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tris: list[Triplet], s
         side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
         s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
         s = s0[:, None] + (1 - 2 * s0)[:, None] * (np.arange(samples) + 0.5)[None, :] / samples
-        empty = np.ones((len(tris), samples), bool)
+        empty = np.ones((n, samples), bool)
         for off in (0.0, 1.5, 3.0):
             q = a[:, None, :] + s[:, :, None] * leg[:, None, :] + (side * nrm * (off * m)[:, None])[:, None, :]
             xi = np.clip(q[..., 0].astype(np.int64), 0, w - 1)
@@ -96,12 +106,6 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tris: list[Triplet], s
     return bad
 
 
-def _all_triples(n: int) -> np.ndarray:
-    i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
-    m = (i < j) & (j < k)
-    return np.stack([i[m], j[m], k[m]], axis=1)
-
-
 def _predicted_triples(fp: FinderPatterns, idx: np.ndarray) -> np.ndarray:
     """Dense scenes (dozens of codes): instead of all n^3 triples, for every ordered pair (corner a,
     leg b) of plausible length, look for a third pattern near a + (b - a) turned by +-90 degrees."""
@@ -114,22 +118,26 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray) -> np.ndarray:
     ok = (d >= 10 * mm) & (d <= 200 * mm) & (np.maximum(m[a], m[b]) <= 2.5 * np.minimum(m[a], m[b]))
     a, b, d = a[ok], b[ok], d[ok]
     found = []
+    p32 = p.astype(np.float32)
     for s in (1.0, -1.0):
         v = p[b] - p[a]
-        pred = p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)
-        for lo in range(0, len(a), 4096):                      # bounded memory: 4096 x n distances
-            sl = slice(lo, lo + 4096)
-            dist = np.linalg.norm(pred[sl, None, :] - p[None, :, :], axis=2)
-            dist[np.arange(dist.shape[0]), a[sl]] = np.inf
-            dist[np.arange(dist.shape[0]), b[sl]] = np.inf
-            c = np.argmin(dist, axis=1)
-            hit = dist[np.arange(dist.shape[0]), c] <= 0.45 * d[sl]
+        pred = (p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)).astype(np.float32)
+        for lo in range(0, len(a), 8192):                      # bounded memory: 8192 x n distances
+            sl = slice(lo, lo + 8192)
+            diff = pred[sl, None, :] - p32[None, :, :]
+            d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2           # squared: no sqrt over the matrix
+            rows = np.arange(d2.shape[0])
+            d2[rows, a[sl]] = np.inf
+            d2[rows, b[sl]] = np.inf
+            c = np.argmin(d2, axis=1)
+            hit = d2[rows, c] <= (0.45 * d[sl]) ** 2
             found.append(np.stack([a[sl][hit], b[sl][hit], c[hit]], axis=1))
     tri = np.concatenate(found) if found else np.zeros((0, 3), int)
     return np.unique(np.sort(tri, axis=1), axis=0)
 
 
-def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:
+def _score(fp: FinderPatterns, tri: np.ndarray):
+    """(tl, tr, bl, score) arrays of the plausible triples among tri (T, 3)."""
     p = np.stack([fp.x, fp.y], axis=1)[tri]                     # (T, 3, 2)
     mod = fp.module[tri]                                         # (T, 3)
     # side opposite vertex v: between the other two
@@ -158,11 +166,9 @@ def _score(fp: FinderPatterns, tri: np.ndarray) -> list[Triplet]:
     score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
              + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    res = []
-    for ti in np.nonzero(ok)[0]:
-        tl = int(tri[ti, corner[ti]])
-        o1 = int(tri[ti, (corner[ti] + 1) % 3])
-        o2 = int(tri[ti, (corner[ti] + 2) % 3])
-        tr, bl = (o1, o2) if cross[ti] > 0 else (o2, o1)
-        res.append(Triplet(tl, tr, bl, float(score[ti])))
-    return res
+    ok = np.nonzero(ok)[0]
+    tl = tri[ok, corner[ok]]
+    o1 = tri[ok, (corner[ok] + 1) % 3]
+    o2 = tri[ok, (corner[ok] + 2) % 3]
+    pos = cross[ok] > 0
+    return tl, np.where(pos, o1, o2), np.where(pos, o2, o1), score[ok]

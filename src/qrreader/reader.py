@@ -40,8 +40,8 @@ class Reader:
     C: threshold offset in grey levels (a pixel is dark below window mean - C).
     tol_module / tol_centre: ratio tolerances in tenths of a module (5: 0.5..1.5, 8: 2.2..3.8).
     max_candidates: finder triplets considered per pass, best first.
-    max_failures: a pass stops after this many triplets that did not decode (or a third of the finder
-    patterns found, when that is more: dense scenes need more tries).
+    max_failures: decoding stops after this many triplets per frame that did not decode, plus two for
+    every code read (dense scenes need more tries).
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
@@ -111,7 +111,8 @@ class Reader:
         """Up to three passes: the frame with the automatic (or given) window; again with a window fitted
         to finder patterns that no code used; and, when nothing was read in a large frame, the frame
         scaled down (modules too large for any window, and blur, shrink with it)."""
-        timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0}
+        timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0,
+                  "failures": 0}
         found: list[QRCode] = []
         self.last_candidates = []
         grey = stretch_contrast(grey)
@@ -156,17 +157,17 @@ class Reader:
         triplets = find_triplets(fp, self.max_candidates, dark)
         t2 = time.perf_counter()
         used: set = set()
-        failures = 0
         for t in triplets:
-            if failures >= max(self.max_failures, len(fp) // 3):
-                break   # textures make many triplets that are not codes; real ones sort first
+            if timing["failures"] >= self.max_failures + 2 * len(found):
+                break   # textures make many triplets that are not codes; real ones sort first, and a
+                #         scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & used:
                 continue
             if any(_inside(c.corners, centres[t.tl]) for c in found):
                 continue
             code = self._read_triplet(grey, dark, fp, t, scale)
             if code is None:
-                failures += 1
+                timing["failures"] += 1
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                 continue
@@ -181,8 +182,8 @@ class Reader:
         timing.setdefault("triplets", len(triplets))
         left = [i for i in range(len(fp)) if i not in used
                 and not any(_inside(c.corners, centres[i]) for c in found)]
-        if not left:
-            return None
+        if not left or len(left) > 40:
+            return None   # nothing left over, or a texture's worth: no second pass
         want = int(round(6 * float(np.median(fp.module[left])) * scale)) | 1
         want = max(want, 15)
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
