@@ -251,3 +251,65 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
     corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)
     module = float(np.mean([np.hypot(*(c_tr - c_tl)), np.hypot(*(c_bl - c_tl))]) / size)
     return Quad(corners, size, module, pol, (tl, tr, bl), others)
+
+
+def _alignment_template(m: float, angle: float, pol: int) -> np.ndarray:
+    """Grey picture of an alignment pattern (5x5 modules: dark ring, light ring, dark centre) with a
+    one-module light margin, module size m px, turned by angle (radians)."""
+    k = max(int(round(m * 4)), 1)                  # draw at 4x, then shrink: smooth edges
+    cells = np.ones((7, 7), np.uint8) * 255
+    cells[1:6, 1:6] = 0
+    cells[2:5, 2:5] = 255
+    cells[3, 3] = 0
+    big = cv2.resize(cells, (7 * k, 7 * k), interpolation=cv2.INTER_NEAREST)
+    rot = cv2.getRotationMatrix2D((7 * k / 2, 7 * k / 2), -np.degrees(angle), 1.0)
+    big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
+    side = max(int(round(7 * m)), 7)
+    t = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
+    return 255 - t if pol else t
+
+
+def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
+    """zxing's way for version 2 and up: find the bottom-right alignment pattern near where the quad
+    puts it (template match within +-4 modules), and take the homography through the three finder
+    centres and the alignment centre instead of the four outer corners. It follows perspective and mild
+    curvature better than the corners, which sit on the code's (bent) edges. Returns a Quad or None."""
+    n = quad.size
+    if n < 25:
+        return None
+    src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
+    try:
+        h0 = cv2.getPerspectiveTransform(src, quad.corners.astype(np.float32))
+    except cv2.error:
+        return None
+    pred = cv2.perspectiveTransform(np.array([[[n - 6.5, n - 6.5]]], np.float32), h0)[0, 0]
+    m = quad.module
+    if m < 1.0:
+        return None
+    u = quad.corners[1] - quad.corners[0]
+    tmpl = _alignment_template(m, float(np.arctan2(u[1], u[0])), quad.pol)
+    r = int(np.ceil(4 * m + tmpl.shape[0] / 2))
+    x0, y0 = int(pred[0]) - r, int(pred[1]) - r
+    x1, y1 = int(pred[0]) + r, int(pred[1]) + r
+    hh, ww = grey.shape
+    if x0 < 0 or y0 < 0 or x1 > ww or y1 > hh:
+        return None
+    roi = grey[y0:y1, x0:x1]
+    if roi.shape[0] < tmpl.shape[0] or roi.shape[1] < tmpl.shape[1]:
+        return None
+    res = cv2.matchTemplate(roi, tmpl, cv2.TM_CCOEFF_NORMED)
+    _, best, _, loc = cv2.minMaxLoc(res)
+    if best < 0.3:
+        return None
+    ax = x0 + loc[0] + tmpl.shape[1] / 2.0
+    ay = y0 + loc[1] + tmpl.shape[0] / 2.0
+    mod = np.array([[3.5, 3.5], [n - 3.5, 3.5], [3.5, n - 3.5], [n - 6.5, n - 6.5]], np.float32)
+    img = np.array([centres[0], centres[1], centres[2], [ax, ay]], np.float32)
+    try:
+        h1 = cv2.getPerspectiveTransform(mod, img)
+    except cv2.error:
+        return None
+    corners = cv2.perspectiveTransform(src.reshape(-1, 1, 2), h1).reshape(4, 2).astype(np.float64)
+    if not np.all(np.isfinite(corners)):
+        return None
+    return Quad(corners, n, quad.module, quad.pol, quad.finders, [])

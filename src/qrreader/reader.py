@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from . import scan as _scan
-from .corners import Quad, locate
+from .corners import Quad, alignment_quad, locate
 from .errors import BackendError
 from .finders import find_patterns
 from .grouping import find_triplets
@@ -84,8 +84,8 @@ class Reader:
     def device_name(self):
         return self._backend.device_name
 
-    def _threshold_scan(self, grey, window):
-        args = (grey, window, self.C, self.tol_module, self.tol_centre, self.max_hits)
+    def _threshold_scan(self, grey, window, c=None):
+        args = (grey, window, self.C if c is None else c, self.tol_module, self.tol_centre, self.max_hits)
         try:
             return self._backend.threshold_scan(*args)
         except BackendError as exc:
@@ -108,49 +108,44 @@ class Reader:
             return self._decode(grey)
 
     def _decode(self, grey: np.ndarray) -> list[QRCode]:
-        """Up to three passes: the frame with the automatic (or given) window; again with a window fitted
-        to finder patterns that no code used; and, when nothing was read in a large frame, the frame
-        scaled down (modules too large for any window, and blur, shrink with it)."""
+        """Up to three passes: the frame with the automatic (or given) window and C. When finder patterns
+        are left over that no code used: again with a window fitted to them if theirs does not suit, and
+        with half the threshold offset (faint codes). When nothing was read in a large frame: the frame
+        scaled down (modules too large for any window, and blur and print texture, shrink with it)."""
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0,
                   "failures": 0}
         found: list[QRCode] = []
         self.last_candidates = []
         grey = stretch_contrast(grey)
         h, w = grey.shape
-        plan = [(1, self.window or auto_window(h, w))]
-        tried = set()
-        while plan and timing["passes"] < 3:
-            scale, window = plan.pop(0)
-            if (scale, window) in tried:
-                continue
-            tried.add((scale, window))
-            timing["passes"] += 1
-            want = self._pass(grey, scale, window, found, timing)
-            if self.window is not None:
-                break   # a fixed window: one pass
-            if want is not None and scale == 1:
-                if want <= MAX_WINDOW:
-                    plan.append((1, want))
-                else:
-                    f = int(np.ceil(want / (0.8 * MAX_WINDOW)))
-                    plan.append((f, check_odd(want // f)))
-            if not plan and not found and scale == 1 and min(h, w) >= 800:
-                # about 600 px on the short side; a window of a sixth of it holds the finder centre of a
-                # code that fills the frame, and the averaging removes blur, noise and print texture
-                f = max(2, int(round(min(h, w) / 600.0)))
-                plan.append((f, check_odd(min(h, w) // f // 6)))
+        window = self.window or auto_window(h, w)
+        left, want = self._pass(grey, 1, window, self.C, found, timing)
+        plan = []
+        if left:
+            if want is not None and self.window is None:
+                f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
+                plan.append((f, check_odd(want // f), self.C))
+            if self.C >= 4:
+                plan.append((1, window, self.C // 2))
+        if not found and not plan and self.window is None and min(h, w) >= 800:
+            # about 600 px on the short side; a window of a sixth of it holds the finder centre of a
+            # code that fills the frame, and the averaging removes blur, noise and print texture
+            f = max(2, int(round(min(h, w) / 600.0)))
+            plan.append((f, check_odd(min(h, w) // f // 6), self.C))
+        for scale, win, c in plan[:2]:
+            self._pass(grey, scale, win, c, found, timing)
         self.last_timing = timing
         return found
 
-    def _pass(self, grey, scale, window, found, timing):
-        """One threshold window over the frame (scaled down by `scale`); adds what it reads to `found`.
-        Returns the window (in full-resolution pixels) for another pass when finder patterns are left
-        over whose module size does not suit this window (the finder's 3-module centre must fit in the
-        window; small blurred modules want a small one)."""
+    def _pass(self, grey, scale, window, c, found, timing):
+        """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
+        Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
+        None): the finder's 3-module centre must fit in the window; small blurred modules want a small one."""
         small = grey if scale == 1 else cv2.resize(grey, (grey.shape[1] // scale, grey.shape[0] // scale),
                                                    interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
-        dark, rows, cols = self._threshold_scan(small, window)
+        timing["passes"] += 1
+        dark, rows, cols = self._threshold_scan(small, window, c)
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
         centres = np.stack([fp.x, fp.y], axis=1) * scale           # full-resolution pixels
@@ -183,12 +178,12 @@ class Reader:
         left = [i for i in range(len(fp)) if i not in used
                 and not any(_inside(c.corners, centres[i]) for c in found)]
         if not left or len(left) > 40:
-            return None   # nothing left over, or a texture's worth: no second pass
+            return 0, None   # nothing left over, or a texture's worth: no more passes
         want = int(round(6 * float(np.median(fp.module[left])) * scale)) | 1
         want = max(want, 15)
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
-            return None
-        return want
+            return len(left), None
+        return len(left), want
 
     def _read_triplet(self, grey, dark, fp, t, scale=1):
         """Try the renderings of a triplet's code, most likely first (measured on the zxing sets: the
@@ -204,10 +199,22 @@ class Reader:
         for q, how in attempts:
             res = self._read_quad(grey, q, how)
             if res is not None:
-                text, data, points = res
-                corners, mirrored = _code_order(q, points)
-                return QRCode(data=data, text=text, corners=corners, inverted=bool(q.pol),
-                              mirrored=mirrored, module_size=q.module, size=q.size)
+                return _result(q, res)
+        # version 2 and up: the homography through the alignment pattern (sizes +-4 too: the size is
+        # estimated from the finder spacing)
+        centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+        for size in (quad.size, quad.size + 4, quad.size - 4):
+            if size < 25 or size > 177:
+                continue
+            sized = Quad(quad.corners, size, quad.module * quad.size / size, quad.pol, quad.finders, [])
+            aq = alignment_quad(grey, sized, centres)
+            if aq is None:
+                continue
+            self.last_candidates.append(aq)
+            for how in ("crop", "grid"):
+                res = self._read_quad(grey, aq, how)
+                if res is not None:
+                    return _result(aq, res)
         return None
 
     def _read_quad(self, grey, quad: Quad, how: str):
@@ -228,6 +235,13 @@ class Reader:
         except cv2.error:
             return None
         return self._zbar.read(crop)
+
+
+def _result(q: Quad, res) -> QRCode:
+    text, data, points = res
+    corners, mirrored = _code_order(q, points)
+    return QRCode(data=data, text=text, corners=corners, inverted=bool(q.pol), mirrored=mirrored,
+                  module_size=q.module, size=q.size)
 
 
 def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
