@@ -63,7 +63,7 @@ def _all_triples(n: int) -> np.ndarray:
     return np.stack([i[m], j[m], k[m]], axis=1)
 
 
-MAX_GAP_TESTS = 8192   # triplets gap-tested per frame, best first: bounds the cost on textures
+MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
 GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
 

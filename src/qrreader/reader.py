@@ -40,8 +40,8 @@ class Reader:
     C: threshold offset in grey levels (a pixel is dark below window mean - C).
     tol_module / tol_centre: ratio tolerances in tenths of a module (5: 0.5..1.5, 8: 2.2..3.8).
     max_candidates: finder triplets considered per pass, best first.
-    max_failures: decoding stops after this many triplets per frame that did not decode, plus two for
-    every code read (dense scenes need more tries).
+    max_failures: a pass stops decoding after this many triplets that did not decode, plus two for
+    every code it read (dense scenes need more tries).
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
@@ -149,11 +149,12 @@ class Reader:
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
         centres = np.stack([fp.x, fp.y], axis=1) * scale           # full-resolution pixels
+        failures, found_before = 0, len(found)
         triplets = find_triplets(fp, self.max_candidates, dark)
         t2 = time.perf_counter()
         used: set = set()
         for t in triplets:
-            if timing["failures"] >= self.max_failures + 2 * len(found):
+            if failures >= self.max_failures + 2 * (len(found) - found_before):
                 break   # textures make many triplets that are not codes; real ones sort first, and a
                 #         scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & used:
@@ -162,6 +163,7 @@ class Reader:
                 continue
             code = self._read_triplet(grey, dark, fp, t, scale)
             if code is None:
+                failures += 1
                 timing["failures"] += 1
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
