@@ -4,7 +4,7 @@ project(qrreader)
 # test.sh and tools/ are repository scripts, not part of the installed package.
 #catkin_lint: ignore literal_project_name uninstalled_script
 
-find_package(catkin REQUIRED COMPONENTS geometry_msgs message_generation std_msgs)
+find_package(catkin REQUIRED COMPONENTS dynamic_reconfigure geometry_msgs message_generation std_msgs)
 
 # The Python package src/qrreader (library + qrreader.ros), from the same setup.py pip uses.
 catkin_python_setup()
@@ -12,11 +12,14 @@ catkin_python_setup()
 add_message_files(FILES QRCode.msg QRCodeArray.msg)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS geometry_msgs message_runtime std_msgs)
+# Runtime reconfiguration of the node (qrreader.cfg.QRReaderConfig); after catkin_python_setup().
+generate_dynamic_reconfigure_options(cfg/QRReader.cfg)
+
+catkin_package(CATKIN_DEPENDS dynamic_reconfigure geometry_msgs message_runtime std_msgs)
 
 # Devel-space relays and installed copies carry the configured interpreter (the .venv's), not
 # whatever python3 comes first on PATH.
-catkin_install_python(PROGRAMS scripts/qrreader_node scripts/qrreader_print
+catkin_install_python(PROGRAMS scripts/barcode_reader_node scripts/qrreader_node scripts/qrreader_print
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

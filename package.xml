@@ -17,11 +17,18 @@
   <exec_depend>message_runtime</exec_depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <!-- cfg/QRReader.cfg: generated at build time, the server at run time -->
+  <depend>dynamic_reconfigure</depend>
 
   <!-- the node -->
   <exec_depend>rospy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>cv_bridge</exec_depend>
+  <!-- poses, TF frames, diagnostics, rviz markers, the zbar_ros barcode topic -->
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>diagnostic_updater</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <!-- the core library; pyopencl (with PoCL), pyzbar and rosbags come from PyPI (requirements.txt) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

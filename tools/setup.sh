@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up everything qrreader needs on a Debian 12 machine (run as root; idempotent):
-#   1. Debian packages: ROS 1 (rospy, catkin, rostest, rosbag), cv_bridge, libzbar0
+#   1. Debian packages: ROS 1 (rospy, catkin, rostest, rosbag), cv_bridge, libzbar0, dynamic_reconfigure,
+#      tf2_ros, diagnostic_updater, visualization_msgs
 #   2. .venv made from Debian's /usr/bin/python3 (--system-site-packages, so rospy and cv_bridge import)
 #   3. qrreader installed into it (editable), console scripts in .venv/bin
 #   4. the catkin workspace ws/ (ws/src/qrreader: links to this repository's entries), built with catkin_make
@@ -13,7 +14,10 @@ apt_pkgs=(build-essential cmake python3-venv
   python3-rospy python3-rostopic python3-rosmsg python3-rosnode python3-rostest librostest-dev
   ros-std-msgs ros-geometry-msgs ros-sensor-msgs
   libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev python3-sensor-msgs
-  python3-cv-bridge libzbar0)
+  python3-cv-bridge libzbar0
+  python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev
+  python3-tf2-ros python3-diagnostic-updater python3-visualization-msgs
+  ros-diagnostic-msgs ros-visualization-msgs ros-tf2-msgs libdiagnostic-msgs-dev libvisualization-msgs-dev)
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
