@@ -1,9 +1,13 @@
 <launch>
-  <!-- Reads QR codes in a camera stream; publishes qrreader/QRCodeArray on qr_codes. -->
+  <!-- Reads QR codes in a camera stream; publishes qrreader/QRCodeArray on qr_codes (and poses, TF,
+       ~debug_image, barcode, ~markers as configured: README). -->
   <arg name="image" default="/camera/image_raw"
        doc="image topic to read (with compressed:=true the node subscribes IMAGE/compressed)"/>
   <arg name="compressed" default="" doc="true: sensor_msgs/CompressedImage on IMAGE/compressed; empty: as in config"/>
   <arg name="backend" default="" doc="auto | opencl | numpy; empty: as in config"/>
+  <arg name="camera_info" default=""
+       doc="sensor_msgs/CameraInfo topic for poses; empty: the camera_info beside IMAGE (/cam/image_raw -> /cam/camera_info)"/>
+  <arg name="code_size" default="" doc="side of the codes, metres, for their poses; empty: as in config (0: no pose)"/>
   <arg name="config" default="$(find qrreader)/config/qrreader.yaml" doc="YAML with the node's parameters"/>
   <arg name="node_name" default="qrreader"/>
   <arg name="output" default="screen" doc="screen | log"/>
@@ -13,6 +17,8 @@
     <!-- after the YAML, so that a given launch argument wins -->
     <param if="$(eval compressed != '')" name="compressed" type="bool" value="$(arg compressed)"/>
     <param if="$(eval backend != '')" name="backend" type="str" value="$(arg backend)"/>
+    <param if="$(eval code_size != '')" name="code_size" type="double" value="$(arg code_size)"/>
     <remap from="image" to="$(arg image)"/>
+    <remap if="$(eval camera_info != '')" from="camera_info" to="$(arg camera_info)"/>
   </node>
 </launch>

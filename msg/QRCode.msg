@@ -12,11 +12,13 @@ bool mirrored                   # the code was read from its mirror image
 float32 module_size             # mean module size, pixels
 uint8 version                   # QR version 1..40; 0 when unknown
 
-# 3D pose of the code, for pose estimation from camera_info (a later version). Until then pose_valid is
-# false, side_length 0, child_frame_id empty and pose the identity.
+# 3D pose of the code from camera_info and the code's physical size (~code_size / ~code_sizes). Without
+# them pose_valid is false, side_length 0, child_frame_id empty and pose the identity with zero covariance.
 bool pose_valid                 # true when pose holds an estimate
 float64 side_length             # physical side length of the code used for the pose, metres (0: unknown)
 string child_frame_id           # TF frame broadcast for this code when pose_valid (empty otherwise)
 geometry_msgs/PoseWithCovariance pose  # in the header's frame (camera optical frame), metres: origin at the
                                        # code's centre, x towards the right edge (top-left -> top-right),
                                        # y towards the top edge, z out of the code towards the camera
+                                       # (away from it for a mirrored code); covariance row-major over
+                                       # x, y, z and rotations about the header frame's x, y, z axes
