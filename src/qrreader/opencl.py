@@ -138,6 +138,8 @@ class OpenCLBackend:
         self._k_cols = self.program.threshold_cols
         self._k_cols_scan = self.program.threshold_cols_scan
         self.cpu_local = CPU_LOCAL
+        # CPU layout: the input frame and the returned dark image are wrapped as USE_HOST_PTR buffers
+        self.zero_copy_input = self.zero_copy_output = layout == "cpu"
         self._k_scan = self.program.finder_scan
         self._sets: OrderedDict = OrderedDict()     # (h, w) -> _FrameBuffers
         self.last_timing: dict = {}
@@ -215,7 +217,7 @@ class OpenCLBackend:
     def _local(local):
         return (local,) if local else None
 
-    def _enqueue(self, b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=True):
+    def _enqueue(self, b, d_grey, d_dark, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=True):
         """Enqueue the kernels; returns their events (rows, cols, scan)."""
         i32 = np.int32
         q = self.queue
@@ -225,15 +227,15 @@ class OpenCLBackend:
         if self.layout == "cpu":
             lr, lc, ls = self.cpu_local
             if rows_and_threshold:
-                ev.append(self._k_rows(q, self._global(h, lr), self._local(lr), b.d_grey, b.d_rowsum,
+                ev.append(self._k_rows(q, self._global(h, lr), self._local(lr), d_grey, b.d_rowsum,
                                        i32(w), i32(h), i32(r), i32(w), b.d_counter))
-                ev.append(self._k_cols_scan(q, self._global(-(-w // CPU_COLUMNS), lc), self._local(lc), b.d_grey, b.d_rowsum,
-                                            b.d_dark, i32(w), i32(h), i32(r), i32(c), i32(tol1), i32(tolc), mh,
+                ev.append(self._k_cols_scan(q, self._global(-(-w // CPU_COLUMNS), lc), self._local(lc), d_grey, b.d_rowsum,
+                                            d_dark, i32(w), i32(h), i32(r), i32(c), i32(tol1), i32(tolc), mh,
                                             b.d_counter, b.d_hits, i32(b.capacity)))
                 do_cols = 0
             else:       # a rescan after an overflow: the columns again too
                 do_cols = 1
-            ev.append(self._k_scan(q, self._global(h + w * do_cols, ls), self._local(ls), b.d_dark, b.d_dark, i32(w),
+            ev.append(self._k_scan(q, self._global(h + w * do_cols, ls), self._local(ls), d_dark, d_dark, i32(w),
                                    i32(h), i32(1), i32(w), i32(w), i32(h), i32(1), i32(do_cols), i32(tol1),
                                    i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
         else:
@@ -241,13 +243,13 @@ class OpenCLBackend:
             loc = GPU_LOCAL
             if rows_and_threshold:
                 n_rows = h * -(-w // s["rows"])
-                ev.append(self._k_rows(q, self._global(n_rows, loc), (loc,), b.d_grey, b.d_rowsum, i32(w),
+                ev.append(self._k_rows(q, self._global(n_rows, loc), (loc,), d_grey, b.d_rowsum, i32(w),
                                        i32(h), i32(r), i32(s["rows"]), b.d_counter))
                 n_cols = w * -(-h // s["cols"])
-                ev.append(self._k_cols(q, self._global(n_cols, loc), (loc,), b.d_grey, b.d_rowsum,
-                                       b.d_dark, i32(w), i32(h), i32(r), i32(c), i32(s["cols"])))
+                ev.append(self._k_cols(q, self._global(n_cols, loc), (loc,), d_grey, b.d_rowsum,
+                                       d_dark, i32(w), i32(h), i32(r), i32(c), i32(s["cols"])))
             n_scan = h * -(-w // s["scan_rows"]) + w * -(-h // s["scan_cols"])
-            ev.append(self._k_scan(q, self._global(n_scan, loc), (loc,), b.d_dark, b.d_dark, i32(w), i32(h),
+            ev.append(self._k_scan(q, self._global(n_scan, loc), (loc,), d_dark, d_dark, i32(w), i32(h),
                                    i32(1), i32(w), i32(s["scan_rows"]), i32(s["scan_cols"]), i32(1), i32(1),
                                    i32(tol1), i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
         return ev
@@ -271,8 +273,20 @@ class OpenCLBackend:
         mf = cl.map_flags
         dark = np.empty((h, w), np.uint8)
         if self.layout == "cpu":
-            e_up = cl.enqueue_copy(q, b.d_grey, grey, is_blocking=False)
-            ev = self._enqueue(b, h, w, window, c, tol1, tolc, max_hits)
+            if self.zero_copy_input:
+                # the caller's array is the device buffer for this call: no copy (PoCL: host memory is device
+                # memory). Its lifetime ends with this call, after the last kernel has finished.
+                d_grey = cl.Buffer(self.ctx, cl.mem_flags.READ_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=grey)
+                e_up = None
+            else:
+                d_grey = b.d_grey
+                e_up = cl.enqueue_copy(q, d_grey, grey, is_blocking=False)
+            if self.zero_copy_output:
+                # the returned array is the kernels' output buffer: no copy
+                d_dark = cl.Buffer(self.ctx, cl.mem_flags.READ_WRITE | cl.mem_flags.USE_HOST_PTR, hostbuf=dark)
+            else:
+                d_dark = b.d_dark
+            ev = self._enqueue(b, d_grey, d_dark, h, w, window, c, tol1, tolc, max_hits)
             cnt, e_cnt = cl.enqueue_map_buffer(q, b.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
             t1 = time.perf_counter()
             e_cnt.wait()
@@ -282,23 +296,27 @@ class OpenCLBackend:
             if n > b.capacity:                       # overflow: a larger hit buffer, scan again
                 b = self._buffers(h, w, 2 * n)
                 cl.enqueue_fill_buffer(q, b.d_counter, np.int32(0), 0, 4)
-                ev += self._enqueue(b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                ev += self._enqueue(b, d_grey, d_dark, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
                 cnt, e_cnt = cl.enqueue_map_buffer(q, b.d_counter, mf.READ, 0, (1,), np.int32, wait_for=ev)
                 e_cnt.wait()
                 n = int(cnt[0])
                 del cnt
-            m_dark, e_d = cl.enqueue_map_buffer(q, b.d_dark, mf.READ, 0, (h, w), np.uint8)
+            # mapping makes the device's writes visible to the host (with USE_HOST_PTR: in `dark` itself)
+            m_dark, e_d = cl.enqueue_map_buffer(q, d_dark, mf.READ, 0, (h, w), np.uint8)
             m_hits, e_h = cl.enqueue_map_buffer(q, b.d_hits, mf.READ, 0, (max(n, 1), 4), np.int32)
             e_h.wait()
             e_d.wait()
-            np.copyto(dark, m_dark)
+            if not self.zero_copy_output or m_dark.ctypes.data != dark.ctypes.data:
+                np.copyto(dark, m_dark)
             rec = m_hits[:n].copy()
             del m_dark, m_hits                             # pyopencl unmaps when the arrays go
             e_rb = (e_d, e_h)
         else:
             np.copyto(b.h_grey, grey)
-            e_up = cl.enqueue_copy(q, b.d_grey, b.h_grey, is_blocking=False)
-            ev = self._enqueue(b, h, w, window, c, tol1, tolc, max_hits)
+            d_grey = b.d_grey
+            e_up = cl.enqueue_copy(q, d_grey, b.h_grey, is_blocking=False)
+            d_dark = b.d_dark
+            ev = self._enqueue(b, d_grey, d_dark, h, w, window, c, tol1, tolc, max_hits)
             e_d = cl.enqueue_copy(q, b.h_dark, b.d_dark, is_blocking=False)
             e_cnt = cl.enqueue_copy(q, b.h_counter, b.d_counter, is_blocking=False)
             t1 = time.perf_counter()
@@ -308,7 +326,7 @@ class OpenCLBackend:
             if n > b.capacity:
                 b = self._buffers(h, w, 2 * n)
                 cl.enqueue_fill_buffer(q, b.d_counter, np.int32(0), 0, 4)
-                ev += self._enqueue(b, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
+                ev += self._enqueue(b, d_grey, d_dark, h, w, window, c, tol1, tolc, max_hits, rows_and_threshold=False)
                 cl.enqueue_copy(q, b.h_counter, b.d_counter, is_blocking=True)
                 n = int(b.h_counter[0])
             e_h = cl.enqueue_copy(q, b.h_hits[:max(n, 1)], b.d_hits, is_blocking=False) if n else None
@@ -330,9 +348,9 @@ class OpenCLBackend:
             for name, e in zip(names + [f"rescan{k}" for k in range(len(ev))], ev):
                 tm[f"k_{name}_ms"] = ms(e)
             tm["kernels_ms"] = sum(ms(e) for e in ev)
-            tm["upload_ms"] = ms(e_up)
+            tm["upload_ms"] = ms(e_up) if e_up is not None else 0.0
             tm["readback_ms"] = sum(ms(e) for e in e_rb)
-            tm["device_span_ms"] = 1e-6 * (max(e.profile.end for e in e_rb) - e_up.profile.start)
+            tm["device_span_ms"] = 1e-6 * (max(e.profile.end for e in e_rb) - (e_up or ev[0]).profile.start)
         self.last_timing = tm
         return dark, row_hits, col_hits
 
