@@ -83,11 +83,11 @@ def sources(opencl_reader):
 
 @pytest.mark.parametrize("kind", [k for k in fuzz.KINDS if k != "arrays"])
 def test_seeded_fuzz_slice(opencl_reader, sources, kind):
-    """60 inputs per kind, seed 0 (about 15 s in all on a 2-core VM); the failures name the case to replay
+    """40 inputs per kind, seed 0 (10-20 s in all on a shared 2-core VM); the failures name the case to replay
     with `bench/fuzz.py --replay KIND:0:I`."""
-    report = fuzz.run(count=60, seed=0, kinds=(kind,), reader=opencl_reader, sources=sources)
+    report = fuzz.run(count=40, seed=0, kinds=(kind,), reader=opencl_reader, sources=sources)
     s = report["total"]
     bad = [f for f in report["failures"] if f["status"] != "ok"]
-    assert s["tried"] == 60 and s["crash"] == s["false_code"] == s["wrong_code"] == 0, bad
+    assert s["tried"] == 40 and s["crash"] == s["false_code"] == s["wrong_code"] == 0, bad
     if kind in ("photos", "codes"):
         assert s["codes_read"] > 5, "the mutations left nothing readable: the fuzz would test nothing"

@@ -340,18 +340,18 @@ def test_frames_without_a_code_give_no_code(numpy_reader, name):
     assert numpy_reader.decode(NEGATIVES[name]) == []
 
 
-@pytest.mark.xfail(strict=True, reason="detector (reader.py / finders.py): frames dense with finder-like runs take "
-                   "seconds (2-px binary noise 320x240: ~1.3 s; 1:1:3:1:1 stripes 320x240: ~2.2 s; at 640x480 10-66 s) "
-                   "because every pass tries up to 300 triplets with a failure budget of len(patterns)//3, "
-                   "several renderings each, and finder clustering grows with the pattern count; needs an absolute "
-                   "cap on decode attempts per frame (or a time budget) and cheaper clustering")
+@pytest.mark.xfail(strict=True, reason="detector (finders.py / reader.py): 640x480 frames dense with finder-like "
+                   "runs take seconds on this VM (2-px binary noise: ~200 patterns, ~3 s, mostly 10 failed triplets "
+                   "at ~0.2 s each; 1:1:3:1:1 stripes of 3 px: ~390 patterns, ~5 s, mostly finder clustering); "
+                   "needs clustering that does not grow with the square of the hits and a per-frame time budget "
+                   "for the decode attempts")
 @pytest.mark.parametrize("name", ["binary noise 2 px", "finder-ratio stripes 3 px"])
 def test_worst_case_frame_time_is_bounded(numpy_reader, name):
-    """320x240 of texture must not take much longer than an ordinary 640x480 frame (~30 ms here)."""
-    img = binary_noise(2, (240, 320)) if name.startswith("binary") else finder_stripes((240, 320), module=3)
+    """A 640x480 frame of texture must not take much longer than an ordinary one (~30 ms here)."""
+    img = binary_noise(2, (480, 640)) if name.startswith("binary") else finder_stripes((480, 640), module=3)
     t0 = time.perf_counter()
     codes = numpy_reader.decode(img)
-    assert time.perf_counter() - t0 < 0.5
+    assert time.perf_counter() - t0 < 1.0
     assert codes == []
 
 
