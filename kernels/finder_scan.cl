@@ -50,7 +50,12 @@ inline void scan_segment(__global const uchar *p, const int step, const int n, c
     {
         int seen = 0;
         for (int i = a; i >= 1; --i) {
-            if (p[(size_t)i * step] != p[(size_t)(i - 1) * step]) {
+            const uchar v = p[(size_t)i * step];
+#ifndef QR_NO_SKIP8
+            // contiguous lines: p[i - 8 .. i] all equal means no boundary at i - 7 .. i
+            if (step == 1 && i >= 8 && !any(vload8(0, p + i - 8) != (uchar8)v)) { i -= 7; continue; }
+#endif
+            if (v != p[(size_t)(i - 1) * step]) {
                 if (++seen == 5) { q = i; break; }
             }
         }
