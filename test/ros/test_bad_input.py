@@ -25,6 +25,7 @@ from cv_bridge import CvBridge
 from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import Header
 
+import qrreader
 from qrreader.msg import QRCodeArray
 from qrreader.ros import convert
 
@@ -559,3 +560,56 @@ def test_node_survives_opencl_failing_mid_run(ros_node, tmp_path):
         assert n.proc.poll() is None
     finally:
         n.stop()
+
+
+# ------------------------------------------------------------------ 4. a fault after decode (in this process)
+
+class PoisonReader(qrreader.Reader):
+    """A real reader whose first code carries a lone surrogate, which no message can serialize: stands for
+    any bug or fault after decode (message building, publishing, poses, debug image)."""
+    poison = True
+
+    def decode(self, image):
+        codes = super().decode(image)
+        if codes and self.poison:
+            self.poison = False
+            codes[0].text = "\ud800 cannot be serialized"
+        return codes
+
+
+@pytest.mark.xfail(strict=True, reason="node.py: QRReaderNode.process() calls codes_to_msg, pub.publish and "
+                   "_publish_extras outside its try, and _work() has no try either: one exception there ends the "
+                   "worker thread and the node stays up but never reads another frame; wrap the body of _work()'s "
+                   "loop (or all of process()) in try/except Exception with logerr_throttle and count it as skipped")
+def test_worker_survives_an_exception_after_decode(ros_node):
+    from qrreader.ros.node import DEFAULTS, QRReaderNode
+    node = QRReaderNode(dict(DEFAULTS, stats_period=0), reader=PoisonReader(backend="numpy"))
+    pub = rospy.Publisher(node.sub.resolved_name, Image, queue_size=10)
+    arrays = {}
+    sub = rospy.Subscriber(node.pub.resolved_name, QRCodeArray,
+                           lambda m: arrays.setdefault((m.header.stamp.secs, m.header.stamp.nsecs), m), queue_size=10)
+    try:
+        deadline = time.monotonic() + 20
+        while not (pub.get_num_connections() and sub.get_num_connections()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        pub.publish(raw_msg(code_grey("poisoned frame")[0], "mono8"))
+        time.sleep(1.0)
+        assert not node.reader.poison, "the poisoned frame was never read"
+        got = None
+        for _ in range(3):
+            good = raw_msg(code_grey("after the poison")[0], "mono8")
+            pub.publish(good)
+            deadline = time.monotonic() + 5
+            key = (good.header.stamp.secs, good.header.stamp.nsecs)
+            while key not in arrays and time.monotonic() < deadline:
+                time.sleep(0.05)
+            got = arrays.get(key)
+            if got is not None:
+                break
+        assert got is not None and [c.text for c in got.codes] == ["after the poison"]
+    finally:
+        sub.unregister()
+        pub.unregister()
+        node.sub.unregister()
+        node.pub.unregister()
