@@ -577,10 +577,6 @@ class PoisonReader(qrreader.Reader):
         return codes
 
 
-@pytest.mark.xfail(strict=True, reason="node.py: QRReaderNode.process() calls codes_to_msg, pub.publish and "
-                   "_publish_extras outside its try, and _work() has no try either: one exception there ends the "
-                   "worker thread and the node stays up but never reads another frame; wrap the body of _work()'s "
-                   "loop (or all of process()) in try/except Exception with logerr_throttle and count it as skipped")
 def test_worker_survives_an_exception_after_decode(ros_node):
     from qrreader.ros.node import DEFAULTS, QRReaderNode
     node = QRReaderNode(dict(DEFAULTS, stats_period=0), reader=PoisonReader(backend="numpy"))

@@ -10,6 +10,7 @@ processing, diagnostics (diagnostics.py) and dynamic_reconfigure (cfg/QRReader.c
 """
 from __future__ import annotations
 
+import io
 import logging
 import threading
 import time
@@ -236,7 +237,12 @@ class QRReaderNode:
                     self._cond.wait(0.5)  # wake now and then to notice shutdown
                 msg, self._mailbox = self._mailbox, None
             if msg is not None:
-                self.process(msg)
+                try:
+                    self.process(msg)
+                except Exception:  # publishing or the extras failed: the worker must serve the next frame
+                    self.counts["skipped"] += 1
+                    rospy.logerr_throttle(5.0, "qrreader: failed after reading a frame (%d skipped so far)",
+                                          self.counts["skipped"], exc_info=True)
 
     # ---- one frame -----------------------------------------------------------------------------------
     def process(self, msg):
@@ -263,6 +269,9 @@ class QRReaderNode:
         except Exception:  # never lose the codes over a pose
             rospy.logerr_throttle(5.0, "qrreader: pose estimation failed", exc_info=True)
             poses = [None] * len(codes)
+        # serialize once before publishing: rospy writes a message to every subscriber's socket as it
+        # serializes it, and a failure half way (a string that is not UTF-8) would break those streams
+        out.serialize(io.BytesIO())
         self.counts["processed"] += 1
         self.pub.publish(out)
         self._publish_extras(codes, out, poses, image, msg.header)
