@@ -1,0 +1,40 @@
+"""Guards the reading rate on real photos from falling back: a fixed sample of the BoofCV dev set (the
+images qrreader reads in well under 150 ms, every fourth), scored with the harness's BoofCV rule.
+
+The photos are not in the repository (../shared/data, or $QRREADER_SHARED_DATA); without them the test
+is skipped. FOUND_AT_LEAST is what this sample read when the test was written, minus two for slack."""
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "bench"))
+
+from scoring import Report, Truth, score_image  # noqa: E402
+
+DATA = Path(os.environ.get("QRREADER_SHARED_DATA", ROOT.parent / "shared" / "data")) / "boofcv_qr_v3_dev"
+FILES = (Path(__file__).parent / "quality_sample.txt").read_text().split()
+CODES, FOUND_AT_LEAST = 64, 54 - 2
+
+
+@pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
+def test_boofcv_sample_rate_does_not_fall(numpy_reader):
+    import csv
+
+    from qrreader.cli import load_image
+    rows = {r["file"]: r for r in csv.DictReader(open(DATA / "manifest.csv"))}
+    total = found = fp = 0
+    for f in FILES:
+        labels = [np.array(c, float) for c in json.loads(rows[f]["corners"])]
+        codes = numpy_reader.decode(load_image(DATA / f))
+        s = score_image(Truth(len(labels), [], labels), [Report(c.text, c.data, c.corners) for c in codes])
+        total += s.n
+        found += s.found
+        fp += s.fp
+    assert total == CODES
+    assert found >= FOUND_AT_LEAST, f"{found}/{total} codes read on the sample (was {FOUND_AT_LEAST + 2})"
+    assert fp == 0
