@@ -25,12 +25,18 @@ class Quad:
     module: float           # module size, px
     pol: int                # 0 normal, 1 inverted
     finders: tuple          # (tl, tr, bl) indices into the FinderPatterns
-    alternatives: list = None   # other guesses of the fourth corner, tried when the first does not decode
+    alternatives: object = None   # other guesses of the fourth corner (a list, or a function giving one)
+
+    def other_fourths(self) -> list:
+        a = self.alternatives
+        if callable(a):
+            a = self.alternatives = a()
+        return list(a or [])
 
     def scaled(self, f: float) -> "Quad":
         """The quad in pixels of an image f times larger (pixel edges scale with the image)."""
         return Quad(self.corners * f, self.size, self.module * f, self.pol, self.finders,
-                    [a * f for a in (self.alternatives or [])])
+                    lambda: [a * f for a in self.other_fourths()])
 
     def with_fourth(self, br: np.ndarray) -> "Quad":
         c = self.corners.copy()
@@ -53,6 +59,28 @@ def bresenham(x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarra
         ys = y0 + np.sign(dy) * i
         xs = x0 + np.sign(dx) * ((2 * i * abs(dx) + abs(dy)) // (2 * abs(dy)))
     return xs, ys
+
+
+def _line_means(dark: np.ndarray, a: np.ndarray, b: np.ndarray, pol: int) -> np.ndarray:
+    """Share of dark code modules on each of the lines a[i] -> b[i] (int (L, 2) arrays), every line's
+    pixels given by Bresenham's algorithm in the closed form of bresenham(), all lines at once."""
+    d = b - a
+    ad = np.abs(d)
+    n = ad.max(axis=1)                                   # pixels per line - 1
+    k = np.arange(int(n.max()) + 1)[None, :]
+    valid = k <= n[:, None]
+    xmajor = (ad[:, 0] >= ad[:, 1])[:, None]
+    major = np.maximum(n, 1)[:, None]
+    minor = ad.min(axis=1)[:, None]
+    step_minor = (2 * k * minor + major) // (2 * major)
+    sx, sy = np.sign(d[:, 0])[:, None], np.sign(d[:, 1])[:, None]
+    xs = a[:, 0:1] + sx * np.where(xmajor, k, step_minor)
+    ys = a[:, 1:2] + sy * np.where(xmajor, step_minor, k)
+    h, w = dark.shape
+    inside = valid & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    v = np.zeros(xs.shape, np.uint8)
+    v[inside] = dark[ys[inside], xs[inside]] ^ pol
+    return v.sum(axis=1) / valid.sum(axis=1)
 
 
 def _sample(dark: np.ndarray, xs: np.ndarray, ys: np.ndarray, pol: int) -> np.ndarray:
@@ -163,12 +191,9 @@ def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
     """Move p0 along axis (one module vector) over [-span, span] modules; return the offset (modules) at
     which the dark share of the line pivot->p drops most when moving outward."""
     offs = np.arange(-span, span + step / 2, step)
-    fr = np.empty(len(offs))
-    for i, a in enumerate(offs):
-        p = p0 + a * axis
-        q0 = pivot + skip * (p - pivot)
-        xs, ys = bresenham(int(round(q0[0])), int(round(q0[1])), int(round(p[0])), int(round(p[1])))
-        fr[i] = _sample(dark, xs, ys, pol).mean()
+    p = p0[None, :] + offs[:, None] * axis[None, :]
+    q0 = pivot[None, :] + skip * (p - pivot[None, :])
+    fr = _line_means(dark, np.rint(q0).astype(np.int64), np.rint(p).astype(np.int64), pol)
     drop = fr[:-1] - fr[1:]
     k = int(np.argmax(drop))
     if drop[k] <= 0.05:
@@ -226,31 +251,35 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = Fa
         tr2 = ring_tr[0][2] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh + vh), pol)
         bl2 = ring_bl[0][2] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (uh + vh), pol)
         p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
-    starts = [p_par]
-    if p_edges is not None and np.hypot(*(p_edges - p_par)) <= 1.0 * n * np.hypot(*mu):
-        starts.insert(0, p_edges)
-    # then move it along each axis in turn to where the border lines leave the code
+    use_edges = p_edges is not None and np.hypot(*(p_edges - p_par)) <= 1.0 * n * np.hypot(*mu)
     span = max(2.0, 0.1 * n)
     skip = 7.0 / size          # the part of the border beside the finder pattern does not move the edge
-    found = []
-    for p in starts:
+
+    def searched(p):
+        """Move it along each axis in turn to where the border lines leave the code (thesis 4.1.6)."""
         a = _border_search(dark, c_tr, p, mu, pol, span, skip=skip)
         p = p + a * mu
         b = _border_search(dark, c_bl, p, mv, pol, span, skip=skip)
         p = p + b * mv
         a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
-        found.append(p + a * mu)
+        return p + a * mu
+
+    def others(first):
+        """The next guesses, each a module or more from the ones before: computed only when the first
+        quad does not decode (most codes read at once)."""
+        out = []
+        for q in ([searched(p_edges)] if use_edges else []) + [searched(p_par), p_par]:
+            if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [first] + out):
+                out.append(q)
+        return out
+
     # the edge intersection itself comes first when there is one: on a flat code it is exact, while the
-    # search can be pulled in by a sparse last row or column; the searched positions are the next guesses
-    cands = ([p_edges] if len(starts) == 2 else []) + found + [p_par]
-    p = cands[0]
-    others = []
-    for q in cands[1:]:
-        if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [p] + others):
-            others.append(q)
+    # search can be pulled in by a sparse last row or column
+    p = p_edges if use_edges else searched(p_par)
     corners = np.array([c_tl, c_tr, p, c_bl], dtype=np.float64)
     module = float(np.mean([np.hypot(*(c_tr - c_tl)), np.hypot(*(c_bl - c_tl))]) / size)
-    return Quad(corners, size, module, pol, (tl, tr, bl), others)
+    first = p
+    return Quad(corners, size, module, pol, (tl, tr, bl), lambda: others(first))
 
 
 def _alignment_template(m: float, angle: float, pol: int) -> np.ndarray:

@@ -121,7 +121,7 @@ class Reader:
         window = self.window or auto_window(h, w)
         left, want = self._pass(grey, 1, window, self.C, found, timing)
         plan = []
-        if left:
+        if left >= 2:   # a lone stray pattern (clutter) is no evidence of an unread code
             if want is not None and self.window is None:
                 f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
                 plan.append((f, check_odd(want // f), self.C))
@@ -196,16 +196,19 @@ class Reader:
             quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
         self.last_candidates.append(quad)
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
-        attempts = [(quad, h) for h in ("crop", "grid", "binarized")]
-        attempts += [(quad.with_fourth(br), h) for br in quad.alternatives for h in ("crop", "binarized")]
-        for q, how in attempts:
-            res = self._read_quad(grey, q, how)
+        for how in ("crop", "grid", "binarized"):
+            res = self._read_quad(grey, quad, how)
             if res is not None:
-                return _result(q, res)
-        # version 2 and up: the homography through the alignment pattern (sizes +-4 too: the size is
-        # estimated from the finder spacing)
+                return _result(quad, res)
+        for br in quad.other_fourths():
+            q = quad.with_fourth(br)
+            for how in ("crop", "binarized"):
+                res = self._read_quad(grey, q, how)
+                if res is not None:
+                    return _result(q, res)
+        # version 2 and up: the homography through the alignment pattern
         centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
-        for size in (quad.size, quad.size + 4, quad.size - 4):
+        for size in (quad.size,):
             if size < 25 or size > 177:
                 continue
             sized = Quad(quad.corners, size, quad.module * quad.size / size, quad.pol, quad.finders, [])
