@@ -28,6 +28,8 @@ from . import convert, diagnostics, pose, viz
 from .barcode import RepeatThrottle
 
 # Defaults of the private parameters; config/qrreader.yaml documents the same values (test_config.py).
+_reconfigure_servers: dict = {}   # node name -> dynamic_reconfigure Server of this process
+
 DEFAULTS = {
     "compressed": False,
     "backend": "auto",
@@ -406,7 +408,15 @@ class QRReaderNode:
 
         from qrreader.cfg import QRReaderConfig
 
+        # one server per namespace and process: a second node object in the same process (tests) takes
+        # the namespace over instead of failing on "service already registered"
+        old = _reconfigure_servers.pop(rospy.get_name(), None)
+        if old is not None:
+            old.set_service.shutdown("replaced")
+            old.descr_topic.unregister()
+            old.update_topic.unregister()
         self.reconfigure = Server(QRReaderConfig, self._on_reconfigure)
+        _reconfigure_servers[rospy.get_name()] = self.reconfigure
 
     def _on_reconfigure(self, config, level):
         """dynamic_reconfigure: a new Reader (built and warmed up under the reader lock, so no frame sees a
