@@ -1,5 +1,4 @@
 """Stages 3-5 on codes with known geometry: finder centres, triplet orientation, corners."""
-import cv2
 import numpy as np
 import pytest
 
