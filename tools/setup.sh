@@ -14,7 +14,7 @@ apt_pkgs=(build-essential cmake python3-venv
   python3-rospy python3-rostopic python3-rosmsg python3-rosnode python3-rostest librostest-dev
   ros-std-msgs ros-geometry-msgs ros-sensor-msgs
   libstd-msgs-dev libgeometry-msgs-dev libsensor-msgs-dev python3-sensor-msgs
-  python3-cv-bridge libzbar0
+  python3-cv-bridge libzbar0 catkin-lint
   python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev
   python3-tf2-ros python3-diagnostic-updater python3-visualization-msgs
   ros-diagnostic-msgs ros-visualization-msgs ros-tf2-msgs libdiagnostic-msgs-dev libvisualization-msgs-dev)
