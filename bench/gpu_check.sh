@@ -128,7 +128,7 @@ rows = []
 for pname, dname, dtype, dev in devs:
     sel = f"{pname}: {dname}"
     layouts = (os.environ["LAYOUTS"].split(",") if os.environ.get("LAYOUTS")
-               else ["gpu", "cpu"] if "GPU" in dtype else ["cpu"])
+               else ["gpu"] if "GPU" in dtype else ["cpu"])
     for layout in layouts:
         try:
             be = OpenCLBackend(sel, layout=layout)
@@ -187,6 +187,22 @@ for pname, dname, dtype, dev in devs:
                     ks.append(dict(b2.last_timing))
                 print("     ", seg, " ".join(f"{n}={med([t[f'k_{n}_ms'] for t in ks]):.3f}" for n in ("rows", "cols", "scan")),
                       f"sum={med([t['kernels_ms'] for t in ks]):.3f}")
+            # does skipping 8 equal pixels at a time (rows, walk-back) pay on this device? (none measured on PoCL)
+            from qrreader.kernels import kernel_source
+            for opt in ([], ["-DQR_NO_SKIP8"]):
+                b2 = OpenCLBackend(sel, layout="gpu", profile=True)
+                prg = cl.Program(b2.ctx, kernel_source()).build(options=opt)
+                b2._k_rows, b2._k_cols, b2._k_scan = prg.box_rows, prg.threshold_cols, prg.finder_scan
+                ok = True
+                for _ in range(3):
+                    d1, r1, c1 = b2.threshold_scan(g, w, 10, 5, 8, 64)
+                d2, r2, c2 = ref.threshold_scan(g, w, 10, 5, 8, 64)
+                ok = np.array_equal(d1, d2) and same(r1, r2) and same(c1, c2)
+                ks = []
+                for _ in range(max(5, RUNS // 3)):
+                    b2.threshold_scan(g, w, 10, 5, 8, 64)
+                    ks.append(b2.last_timing["k_scan_ms"])
+                print(f"      finder_scan {' '.join(opt) or 'with 8-pixel skips'}: {med(ks):.3f} ms (identical: {ok})")
 
 # whole frame: Reader (needs ZBar)
 whole = []

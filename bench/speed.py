@@ -170,7 +170,7 @@ def make_readers(names: list[str], log) -> list[Reader]:
 # ----------------------------------------------------------------------------------------------- frames
 def load_frames(args, log) -> list[dict]:
     frames = []
-    for size in args.sizes.split(","):
+    for size in filter(None, args.sizes.split(",")):
         w, h = (int(v) for v in size.lower().split("x"))
         for n in (int(v) for v in args.codes.split(",")):
             f = make_frame(w, h, n, args.seed)
@@ -275,7 +275,7 @@ def fmt(v, d=1):
 def tables(frames, readers, summ, stages, args, env) -> str:
     L = []
     L.append("# qrreader speed benchmark\n")
-    L.append(f"Machine: {env['machine']}. Rounds: {args.repeat} (best = min over rounds, med = median); "
+    L.append(f"Machine: {env['machine']}, load {os.getloadavg()[0]:.1f} at the end. Rounds: {args.repeat} (best = min over rounds, med = median); "
              "readers alternate within each round. CPU = time.process_time(), all threads of the process "
              "(PoCL worker threads, OpenCV's pool); CPU > wall means several threads worked.\n")
     L.append("Readers: " + "; ".join(f"**{r.name}** ({r.info})" for r in readers) + "\n")
