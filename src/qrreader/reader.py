@@ -121,7 +121,9 @@ class Reader:
         window = self.window or auto_window(h, w)
         left, want = self._pass(grey, 1, window, self.C, found, timing)
         plan = []
-        if left >= 2:   # a lone stray pattern (clutter) is no evidence of an unread code
+        # more passes only on evidence of an unread code: nothing read while finder patterns were left,
+        # or a triplet that did not decode (clutter alone leaves stray patterns in most frames)
+        if left >= 2 and (not found or timing["failures"]):
             if want is not None and self.window is None:
                 f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
                 plan.append((f, check_odd(want // f), self.C))
@@ -148,6 +150,13 @@ class Reader:
         dark, rows, cols = self._threshold_scan(small, window, c)
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
+        if found and len(fp):
+            # patterns inside codes already read (an earlier pass) can only make the same codes again
+            c = np.stack([fp.x, fp.y], axis=1) * scale
+            inside = np.zeros(len(fp), bool)
+            for code in found:
+                inside |= _inside_many(code.corners, c)
+            fp = fp.take(np.nonzero(~inside)[0])
         centres = np.stack([fp.x, fp.y], axis=1) * scale           # full-resolution pixels
         failures, found_before = 0, len(found)
         triplets = find_triplets(fp, self.max_candidates, dark)

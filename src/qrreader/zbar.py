@@ -120,6 +120,9 @@ class ZBar:
             return float(np.hypot(*(s.points.mean(axis=0) - c))) if len(s.points) else 0.0
 
         best = min(syms, key=dist)
-        raw = self._scan(self._binary, crop)
-        data = min(raw, key=dist).data if raw else best.data
+        if best.data.isascii():
+            data = best.data   # an ASCII text is its own payload: no binary re-read needed
+        else:
+            raw = self._scan(self._binary, crop)
+            data = min(raw, key=dist).data if raw else best.data
         return payload_text(data, best.data.decode("utf-8", errors="replace")), data, best.points
