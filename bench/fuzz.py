@@ -105,8 +105,16 @@ def load_sources(data_dir: Path | None):
                 if n == 0:
                     empty.append((name, img))
                 elif max(img.shape[:2]) <= 1600:
-                    photos.append((name, img, frozenset(texts)))
+                    photos.append((name, img, frozenset(texts + TRUTH_GAPS.get(name, []))))
     return photos, empty
+
+
+# Codes that are in a photo but not in its truth: a mutation that brings them out is not a wrong code.
+TRUTH_GAPS = {
+    # a "double QR": a small red code inside the large one; the manifest lists only the outer code
+    "zxing_java_qrcode/qrcode-2/16.png": ["[内側QRコード]\r\n\r\n*ダブルQR*\r\nhttp://d-qr.net/ex/"],
+    "zxingcpp_qrcode/qrcode-2/16.webp": ["[内側QRコード]\r\n\r\n*ダブルQR*\r\nhttp://d-qr.net/ex/"],
+}
 
 
 def baseline(photos, reader):
