@@ -121,9 +121,10 @@ class Reader:
         window = self.window or auto_window(h, w)
         left, want = self._pass(grey, 1, window, self.C, found, timing)
         plan = []
-        # more passes only on evidence of an unread code: nothing read while finder patterns were left,
-        # or a triplet that did not decode (clutter alone leaves stray patterns in most frames)
-        if left >= 2 and (not found or timing["failures"]):
+        # more passes when two or more finder patterns are left over that no code used: a lone stray one
+        # is clutter; two may be a code whose third finder this threshold lost (measured: limiting this
+        # further to frames with nothing read or a failed triplet lost 14 of 542 BoofCV codes)
+        if left >= 2:
             if want is not None and self.window is None:
                 f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
                 plan.append((f, check_odd(want // f), self.C))
