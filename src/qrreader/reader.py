@@ -27,6 +27,7 @@ from .zbar import ZBar
 log = logging.getLogger("qrreader")
 
 BACKENDS = ("auto", "opencl", "numpy")
+ZBAR_PX_PER_CODE = 200_000
 
 
 class Reader:
@@ -42,12 +43,15 @@ class Reader:
     max_candidates: finder triplets considered per pass, best first.
     max_failures: a pass stops decoding after this many triplets that did not decode, plus two for
     every code it read (dense scenes need more tries).
+    zbar_budget: pixels of crops handed to ZBar per frame (plus ZBAR_PX_PER_CODE for every code read):
+    bounds the work a texture can cause (a code costs 13-33 kpx a try; one textured photo took 20 Mpx of
+    crops, 23 s, before this budget; ~3 s with it on the 2-core dev VM).
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
                  C: int = 10, tol_module: int = _scan.DEFAULT_TOL_MODULE,
                  tol_centre: int = _scan.DEFAULT_TOL_CENTRE, max_hits_per_line: int = _scan.DEFAULT_MAX_HITS,
-                 max_candidates: int = 300, max_failures: int = 10):
+                 max_candidates: int = 300, max_failures: int = 10, zbar_budget: int = 2_000_000):
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         self.window = None if window is None else check_window(window)
@@ -57,6 +61,8 @@ class Reader:
         self.max_hits = int(max_hits_per_line)
         self.max_candidates = int(max_candidates)
         self.max_failures = int(max_failures)
+        self.zbar_budget = int(zbar_budget)
+        self._timing: dict = {"zbar_px": 0, "codes": 0}
         self.requested_backend = backend
         self._backend = self._make_backend(backend, device)
         self._zbar = ZBar()
@@ -113,9 +119,11 @@ class Reader:
         with half the threshold offset (faint codes). When nothing was read in a large frame: the frame
         scaled down (modules too large for any window, and blur and print texture, shrink with it)."""
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0,
-                  "failures": 0}
+                  "failures": 0, "zbar_px": 0}
         found: list[QRCode] = []
         self.last_candidates = []
+        self._timing = timing
+        timing["codes"] = 0
         grey = stretch_contrast(grey)
         h, w = grey.shape
         window = self.window or auto_window(h, w)
@@ -136,6 +144,8 @@ class Reader:
             f = max(2, int(round(min(h, w) / 600.0)))
             plan.append((f, check_odd(min(h, w) // f // 6), self.C))
         for scale, win, c in plan[:2]:
+            if timing.get("zbar_over"):
+                break
             self._pass(grey, scale, win, c, found, timing)
         self.last_timing = timing
         return found
@@ -164,6 +174,8 @@ class Reader:
         t2 = time.perf_counter()
         used: set = set()
         for t in triplets:
+            if timing.get("zbar_over"):
+                break
             if failures >= self.max_failures + 2 * (len(found) - found_before):
                 break   # textures make many triplets that are not codes; real ones sort first, and a
                 #         scene that yields codes (a sheet of them) earns more tries
@@ -179,6 +191,7 @@ class Reader:
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                 continue
             found.append(code)
+            timing["codes"] = len(found)
             # the finders this code covers (not necessarily the triplet's: see _code_order)
             used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
         t3 = time.perf_counter()
@@ -249,6 +262,11 @@ class Reader:
                     crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
         except cv2.error:
             return None
+        t = self._timing
+        if t["zbar_px"] + crop.size > self.zbar_budget + ZBAR_PX_PER_CODE * t["codes"]:
+            t["zbar_over"] = True      # spent: textures could cost ZBar seconds of crops per frame
+            return None
+        t["zbar_px"] += crop.size
         return self._zbar.read(crop)
 
 

@@ -352,11 +352,6 @@ def test_worst_case_frame_time_is_bounded(numpy_reader, name):
     assert t["failures"] <= numpy_reader.max_failures * t["passes"]
 
 
-@pytest.mark.xfail(strict=True, reason="detector (reader.py / zbar.py): the inverted test photo falsepositives-2_01 "
-                   "(480x480, no code) makes the reader hand ZBar 162 crops, 20.3 Mpx in all (~390x390 each, ~0.2 s "
-                   "of ZBar apiece: 23 s for the frame on this VM; a frame with a code needs 13-33 kpx); bounded "
-                   "failures are not bounded time: needs a per-frame budget of ZBar pixels (or a cheap timing-pattern "
-                   "check on the sampled grid before ZBar)")
 def test_zbar_work_per_frame_is_bounded(numpy_reader, monkeypatch):
     """Counted, not timed (ZBar is stubbed out: nothing decodes in this photo anyway): at most 4 Mpx of crops."""
     from qrreader import zbar
