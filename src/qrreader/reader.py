@@ -129,15 +129,15 @@ class Reader:
         window = self.window or auto_window(h, w)
         left, want = self._pass(grey, 1, window, self.C, found, timing)
         plan = []
-        # more passes when two or more finder patterns are left over that no code used: a lone stray one
-        # is clutter; two may be a code whose third finder this threshold lost (measured: limiting this
-        # further to frames with nothing read or a failed triplet lost 14 of 542 BoofCV codes)
-        if left >= 2:
-            if want is not None and self.window is None:
-                f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
-                plan.append((f, check_odd(want // f), self.C))
-            if self.C >= 4:
-                plan.append((1, window, self.C // 2))
+        # more passes when finder patterns are left over that no code used (a code whose other finders
+        # this threshold lost): with half the offset C always; with a window fitted to them when two or
+        # more disagree with this one. (Measured on the BoofCV dev half: requiring two patterns for any
+        # retry lost 7 of 542 codes; requiring a failed triplet too lost 14.)
+        if left >= 2 and want is not None and self.window is None:
+            f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
+            plan.append((f, check_odd(want // f), self.C))
+        if left >= 1 and self.C >= 4:
+            plan.append((1, window, self.C // 2))
         if not found and not plan and self.window is None and min(h, w) >= 800:
             # about 600 px on the short side; a window of a sixth of it holds the finder centre of a
             # code that fills the frame, and the averaging removes blur, noise and print texture
