@@ -27,7 +27,9 @@ from .zbar import ZBar
 log = logging.getLogger("qrreader")
 
 BACKENDS = ("auto", "opencl", "numpy")
-ZBAR_PX_PER_CODE = 200_000
+ZBAR_CALLS_PER_CODE = 6
+ZBAR_PIXELS = 4_000_000          # and crop pixels per frame: a noisy 390x390 crop takes ZBar ~0.1 s
+ZBAR_PIXELS_PER_CODE = 500_000
 
 
 class Reader:
@@ -43,15 +45,15 @@ class Reader:
     max_candidates: finder triplets considered per pass, best first.
     max_failures: a pass stops decoding after this many triplets that did not decode, plus two for
     every code it read (dense scenes need more tries).
-    zbar_budget: pixels of crops handed to ZBar per frame (plus ZBAR_PX_PER_CODE for every code read):
-    bounds the work a texture can cause (a code costs 13-33 kpx a try; one textured photo took 20 Mpx of
-    crops, 23 s, before this budget; ~3 s with it on the 2-core dev VM).
+    zbar_budget: ZBar calls per frame (plus ZBAR_CALLS_PER_CODE for every code read): bounds the work a
+    texture can cause (a code reads in 1-3 calls; one textured photo made 162 calls, 20 Mpx, 23 s on the
+    2-core dev VM before this budget, ~2.5 s with it), and so do ZBAR_PIXELS of crops.
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
                  C: int = 10, tol_module: int = _scan.DEFAULT_TOL_MODULE,
                  tol_centre: int = _scan.DEFAULT_TOL_CENTRE, max_hits_per_line: int = _scan.DEFAULT_MAX_HITS,
-                 max_candidates: int = 300, max_failures: int = 10, zbar_budget: int = 2_000_000):
+                 max_candidates: int = 300, max_failures: int = 10, zbar_budget: int = 60):
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         self.window = None if window is None else check_window(window)
@@ -62,7 +64,7 @@ class Reader:
         self.max_candidates = int(max_candidates)
         self.max_failures = int(max_failures)
         self.zbar_budget = int(zbar_budget)
-        self._timing: dict = {"zbar_px": 0, "codes": 0}
+        self._timing: dict = {"zbar_calls": 0, "zbar_px": 0, "codes": 0}
         self.requested_backend = backend
         self._backend = self._make_backend(backend, device)
         self._zbar = ZBar()
@@ -119,7 +121,7 @@ class Reader:
         with half the threshold offset (faint codes). When nothing was read in a large frame: the frame
         scaled down (modules too large for any window, and blur and print texture, shrink with it)."""
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0,
-                  "failures": 0, "zbar_px": 0}
+                  "failures": 0, "zbar_calls": 0, "zbar_px": 0}
         found: list[QRCode] = []
         self.last_candidates = []
         self._timing = timing
@@ -263,9 +265,11 @@ class Reader:
         except cv2.error:
             return None
         t = self._timing
-        if t["zbar_px"] + crop.size > self.zbar_budget + ZBAR_PX_PER_CODE * t["codes"]:
-            t["zbar_over"] = True      # spent: textures could cost ZBar seconds of crops per frame
+        if (t["zbar_calls"] >= self.zbar_budget + ZBAR_CALLS_PER_CODE * t["codes"]
+                or t["zbar_px"] + crop.size > ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * t["codes"]):
+            t["zbar_over"] = True      # spent: on textures ZBar can take 50 ms a crop
             return None
+        t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
         return self._zbar.read(crop)
 
