@@ -26,7 +26,7 @@ ZBAR_CFG_ENABLE = 0
 ZBAR_CFG_BINARY = 4      # zbar >= 0.23: return the raw payload bytes (Debian 12: 0.23.92)
 ZBAR_CFG_X_DENSITY = 0x100
 ZBAR_CFG_Y_DENSITY = 0x101
-ZBAR_DENSITY = 2
+ZBAR_DENSITY = 1
 _FOURCC_Y800 = 0x30303859
 
 
@@ -79,7 +79,7 @@ class ZBar:
         s = zw.zbar_image_scanner_create()
         zw.zbar_image_scanner_set_config(s, 0, ZBAR_CFG_ENABLE, 0)            # all symbologies off
         zw.zbar_image_scanner_set_config(s, ZBAR_QRCODE, ZBAR_CFG_ENABLE, 1)  # QR only
-        # crops have >= 4 px per module: every second scan line is plenty, and halves ZBar's time
+        # every scan line (2 halves ZBar's time but lost ~12 BoofCV codes and 3 zxing images)
         zw.zbar_image_scanner_set_config(s, 0, ZBAR_CFG_X_DENSITY, ZBAR_DENSITY)
         zw.zbar_image_scanner_set_config(s, 0, ZBAR_CFG_Y_DENSITY, ZBAR_DENSITY)
         if binary:
