@@ -109,11 +109,16 @@ def load_sources(data_dir: Path | None):
     return photos, empty
 
 
-# Codes that are in a photo but not in its truth: a mutation that brings them out is not a wrong code.
+# Texts that are in a photo but not in its truth: a mutation that brings them out is not a wrong code.
+_INNER = "[内側QRコード]\r\n\r\n*ダブルQR*\r\nhttp://d-qr.net/ex/"
+_USGS = "The 2005 USGS aerial photography of the Washington Monument is censored."
 TRUTH_GAPS = {
     # a "double QR": a small red code inside the large one; the manifest lists only the outer code
-    "zxing_java_qrcode/qrcode-2/16.png": ["[内側QRコード]\r\n\r\n*ダブルQR*\r\nhttp://d-qr.net/ex/"],
-    "zxingcpp_qrcode/qrcode-2/16.webp": ["[内側QRコード]\r\n\r\n*ダブルQR*\r\nhttp://d-qr.net/ex/"],
+    "zxing_java_qrcode/qrcode-2/16.png": [_INNER],
+    "zxingcpp_qrcode/qrcode-2/16.webp": [_INNER],
+    # zxing's manifest says "photograph"; zxing-cpp's manifest of the same photo, ZBar and zxing-cpp (on it
+    # blurred a little) say "photography" (nobody reads the unmutated photo)
+    "zxing_java_qrcode/qrcode-2/13.png": [_USGS],
 }
 
 
