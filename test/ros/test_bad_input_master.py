@@ -145,10 +145,6 @@ def test_a_camera_started_after_a_master_restart_is_read(restarted):
     assert restarted["after_b"] and restarted["after_b"][0]["texts"] == ["from cameraB"]
 
 
-@pytest.mark.xfail(strict=True, reason="node.py: the diagnostics Timer (_start_diagnostics: "
-                   "lambda: self.updater.update()) raises ConnectionRefusedError from diagnostic_updater's "
-                   "get_param_cached('~diagnostic_period') while the master is away; the exception ends the Timer "
-                   "thread and /diagnostics stops for good; catch Exception in that callback (logwarn_throttle)")
 def test_no_thread_dies_while_the_master_is_away(restarted):
     log = restarted["node"].log_path.read_text(errors="replace")
     assert "Exception in thread" not in log, log[log.find("Exception in thread"):][:1500]

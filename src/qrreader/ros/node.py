@@ -380,7 +380,15 @@ class QRReaderNode:
         self.updater = diagnostic_updater.Updater()
         self.updater.setHardwareID(self.reader.device_name or "cpu")
         self.updater.add("reader", self._diagnose)
-        rospy.Timer(rospy.Duration(0.25), lambda _e: self.updater.update())
+        rospy.Timer(rospy.Duration(0.25), self._update_diagnostics)
+
+    def _update_diagnostics(self, _event):
+        # the updater reads a parameter from the master: while the master is away that raises, and an
+        # exception would end the Timer thread (no /diagnostics for good)
+        try:
+            self.updater.update()
+        except Exception as exc:  # noqa: BLE001
+            rospy.logwarn_throttle(30.0, "qrreader: diagnostics not updated: %s", exc)
 
     def camera_info_state(self) -> str:
         if self.camera is not None:
