@@ -47,7 +47,7 @@ class Reader:
     every code it read (dense scenes need more tries).
     zbar_budget: ZBar calls per frame (plus ZBAR_CALLS_PER_CODE for every code read): bounds the work a
     texture can cause (a code reads in 1-3 calls; one textured photo made 162 calls, 20 Mpx, 23 s on the
-    2-core dev VM before this budget, ~2.5 s with it), and so do ZBAR_PIXELS of crops.
+    2-core dev VM before this budget, ~5 s with it), and so do ZBAR_PIXELS of crops.
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
