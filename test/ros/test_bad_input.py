@@ -535,7 +535,7 @@ def test_node_with_an_opencl_program_that_fails_to_build_runs_on_numpy(ros_node,
     kernels.mkdir()
     for f in (ROOT / "kernels").glob("*.cl"):
         (kernels / f.name).write_text(f.read_text())
-    (kernels / "threshold.cl").write_text("__kernel void box_rows( { this is not OpenCL C\n")
+    (kernels / "threshold.cl").write_text((ROOT / "test" / "data" / "broken_kernels" / "threshold.cl").read_text())
     n = injected_node(tmp_path, "/nobuild", kernel_dir=kernels)
     try:
         read_frames(n, 3, "no build")
