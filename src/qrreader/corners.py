@@ -216,10 +216,8 @@ def snap_size(modules_between_centres: float) -> int:
     return 17 + 4 * min(max(k, 1), 40)
 
 
-def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet, mirrored: bool = False) -> Quad:
+def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     tl, tr, bl = t.tl, t.tr, t.bl
-    if mirrored:
-        tr, bl = bl, tr
     pol = int(fp.pol[tl])
     A = np.array([fp.x[tl], fp.y[tl]])
     B = np.array([fp.x[tr], fp.y[tr]])

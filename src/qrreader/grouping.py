@@ -3,8 +3,9 @@
 For three patterns of one polarity and similar module size (within 2.5x: perspective), the corner (top-left) is the one opposite
 the longest side; the two legs must be of similar length, meet at roughly a right angle (perspective
 allowed), and be 10..200 modules long (versions 1..40 have 14..170 modules between finder centres).
-Which leg is top-right follows from the sign of the cross product in image coordinates (y down); a
-mirrored code swaps the two, which the decoder tries as a second reading.
+Which leg is top-right follows from the sign of the cross product in image coordinates (y down); for a
+mirrored code that is the mirror's arrangement, which ZBar reads all the same (reader.py takes the code's own
+corner order from ZBar's corner points).
 """
 from __future__ import annotations
 

@@ -18,10 +18,6 @@ from .opencl import NumpyBackend, OpenCLBackend
 from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid
 from .result import QRCode
 from .threshold import MAX_WINDOW, auto_window, check_window
-
-
-def check_odd(w: int) -> int:
-    return min(max(int(w), 15), MAX_WINDOW) | 1
 from .zbar import ZBar
 
 log = logging.getLogger("qrreader")
@@ -182,9 +178,7 @@ class Reader:
                 break   # textures make many triplets that are not codes; real ones sort first, and a
                 #         scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & used:
-                continue
-            if any(_inside(c.corners, centres[t.tl]) for c in found):
-                continue
+                continue   # a finder inside a code read (this pass; earlier passes' were dropped above)
             code = self._read_triplet(grey, dark, fp, t, scale)
             if code is None:
                 failures += 1
@@ -202,8 +196,7 @@ class Reader:
         timing["corners_decode_ms"] += 1e3 * (t3 - t2)
         timing.setdefault("finder_patterns", len(fp))
         timing.setdefault("triplets", len(triplets))
-        left = [i for i in range(len(fp)) if i not in used
-                and not any(_inside(c.corners, centres[i]) for c in found)]
+        left = [i for i in range(len(fp)) if i not in used]
         if not left or len(left) > 40:
             return 0, None   # nothing left over, or a texture's worth: no more passes
         want = int(round(6 * float(np.median(fp.module[left])) * scale)) | 1
@@ -272,6 +265,11 @@ class Reader:
         t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
         return self._zbar.read(crop)
+
+
+def check_odd(w: int) -> int:
+    """A threshold window: odd, 15..MAX_WINDOW."""
+    return min(max(int(w), 15), MAX_WINDOW) | 1
 
 
 def _result(q: Quad, res) -> QRCode:
