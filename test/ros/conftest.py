@@ -13,6 +13,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 try:
@@ -30,6 +31,19 @@ def _free_port() -> int:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
+
+
+def symbol_frame(qr, scale: int, size, at):
+    """A white grey frame (size = (w, h)) with the segno symbol qr drawn at `at`, scale px per module, no
+    quiet zone of its own; and the symbol's corners TL, TR, BR, BL in pixel-edge coordinates."""
+    m = np.array([list(r) for r in qr.matrix], np.uint8)
+    code = np.kron(1 - m, np.ones((scale, scale), np.uint8)) * 255
+    w, h = size
+    frame = np.full((h, w), 255, np.uint8)
+    x0, y0 = at
+    n = code.shape[0]
+    frame[y0:y0 + n, x0:x0 + n] = code
+    return frame, np.array([[x0, y0], [x0 + n, y0], [x0 + n, y0 + n], [x0, y0 + n]], float)
 
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
     """SIGINT to the process group (roscore's children too), SIGKILL when it lingers."""

@@ -29,7 +29,7 @@ import qrreader
 from qrreader.msg import QRCodeArray
 from qrreader.ros import convert
 
-from conftest import ROOT, NodeProcess
+from conftest import ROOT, NodeProcess, symbol_frame
 
 BRIDGE = CvBridge()
 _stamps = itertools.count(5000)
@@ -43,15 +43,7 @@ def header():
 
 def code_grey(text, size=(320, 240), at=(60, 40), scale=SCALE, qr=None):
     """White grey frame with a segno code; its corners TL, TR, BR, BL (pixel edges, no quiet zone)."""
-    qr = qr or segno.make_qr(text, error="m")
-    m = np.array([list(r) for r in qr.matrix], np.uint8)
-    code = np.kron(1 - m, np.ones((scale, scale), np.uint8)) * 255
-    w, h = size
-    frame = np.full((h, w), 255, np.uint8)
-    x0, y0 = at
-    n = code.shape[0]
-    frame[y0:y0 + n, x0:x0 + n] = code
-    return frame, np.array([[x0, y0], [x0 + n, y0], [x0 + n, y0 + n], [x0, y0 + n]], float)
+    return symbol_frame(qr or segno.make_qr(text, error="m"), scale, size, at)
 
 
 def raw_msg(pixels: np.ndarray, encoding: str, bigendian=False, pad=0) -> Image:

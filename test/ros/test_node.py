@@ -18,6 +18,8 @@ import qrreader
 from qrreader.msg import QRCodeArray
 from qrreader.ros.node import DEFAULTS, QRReaderNode
 
+from conftest import symbol_frame
+
 BRIDGE = CvBridge()
 _stamps = itertools.count(100)
 
@@ -35,14 +37,7 @@ def code_frame(text, scale=6, size=(640, 480), at=(150, 90), turns=0):
     no longer top-left in the image. Corners are pixel-edge coordinates of the symbol (no quiet zone).
     """
     qr = segno.make(text, error="m", micro=False)
-    m = np.array([list(r) for r in qr.matrix], np.uint8)
-    code = np.kron(1 - m, np.ones((scale, scale), np.uint8)) * 255
-    w, h = size
-    frame = np.full((h, w), 255, np.uint8)
-    x0, y0 = at
-    n = code.shape[0]
-    frame[y0:y0 + n, x0:x0 + n] = code
-    corners = np.array([[x0, y0], [x0 + n, y0], [x0 + n, y0 + n], [x0, y0 + n]], float)
+    frame, corners = symbol_frame(qr, scale, size, at)
     for _ in range(turns):  # clockwise: (x, y) -> (H - y, x) in edge coordinates
         frame = np.rot90(frame, k=-1)
         corners = np.stack([frame.shape[1] - corners[:, 1], corners[:, 0]], axis=1)
