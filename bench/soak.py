@@ -20,19 +20,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
-import socket
-import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
-from xmlrpc.client import ServerProxy
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import rosproc  # noqa: E402
+from rosproc import node_pid  # noqa: E402,F401  (test/ros/test_soak.py uses soak.node_pid)
+
 ROOT = Path(__file__).resolve().parents[1]
-BASE_SECS = 200000            # header stamps: BASE_SECS + frame index
+BASE_SECS = 200000            # header stamps: BASE_SECS + frame index (real_stamps=False)
 
 
 def make_frames(size=(640, 480), encoding="bgr8"):
@@ -79,15 +79,6 @@ def make_frames(size=(640, 480), encoding="bgr8"):
     return [msgs[(i // 2) if i % 2 == 0 else 8 + i // 2] for i in range(16)]
 
 
-def node_pid(node_name: str, caller="/soak") -> int:
-    import rosgraph
-    uri = rosgraph.Master(caller).lookupNode(node_name)
-    code, _, pid = ServerProxy(uri).getPid(caller)
-    if code != 1:
-        raise RuntimeError(f"getPid failed on {node_name}")
-    return int(pid)
-
-
 def proc_sample(pid: int):
     """(VmRSS in kB, CPU seconds) of a process, or None when it is gone."""
     try:
@@ -101,28 +92,37 @@ def proc_sample(pid: int):
 
 
 class Soak:
-    """Publisher, subscriber and sampler in this (rospy-initialised) process, against a running node."""
+    """Publisher, subscriber and sampler in this (rospy-initialised) process, against a running node.
 
-    def __init__(self, image_topic, codes_topic, pid, frames, rate, alive=lambda: True, encoding="bgr8"):
+    templates: [(sensor_msgs/Image without header, frozenset of expected texts)], published in turn (default
+    make_frames(encoding)). real_stamps: stamp each frame with rospy.Time.now() at publish and measure the
+    latency from that stamp to the QRCodeArray's arrival (as a camera driver stamps); otherwise the stamps
+    are BASE_SECS + frame index and the latency is measured from the publish call (monotonic clock)."""
+
+    def __init__(self, image_topic, codes_topic, pid, frames, rate, alive=lambda: True, encoding="bgr8",
+                 templates=None, real_stamps=False):
         import rospy
         from sensor_msgs.msg import Image
 
         from qrreader.msg import QRCodeArray
         self.rospy, self.pid, self.frames, self.rate, self.alive = rospy, pid, frames, float(rate), alive
-        self.templates = make_frames(encoding=encoding)
+        self.templates = templates if templates is not None else make_frames(encoding=encoding)
+        self.real_stamps = real_stamps
         self.pub = rospy.Publisher(image_topic, Image, queue_size=10)
         self.t_pub = {}
-        self.results = {}
+        self.stamps = {}           # (secs, nsecs) -> frame index
+        self.results = {}          # frame index -> (arrival monotonic, arrival - stamp in s, texts)
         self.lock = threading.Lock()
         self.sub = rospy.Subscriber(codes_topic, QRCodeArray, self._on_array, queue_size=1000, buff_size=2 ** 20)
         self.samples = []          # (time, frames published, rss kB, cpu s)
 
     def _on_array(self, msg):
         t = time.monotonic()
-        i = msg.header.stamp.secs - BASE_SECS
+        since_stamp = (self.rospy.Time.now() - msg.header.stamp).to_sec()
+        i = self.stamps.get((msg.header.stamp.secs, msg.header.stamp.nsecs))
         with self.lock:
-            if 0 <= i < self.frames and i not in self.results:
-                self.results[i] = (t, [c.text for c in msg.codes])
+            if i is not None and i not in self.results:
+                self.results[i] = (t, since_stamp, [c.text for c in msg.codes])
 
     def wait_connected(self, timeout=60):
         deadline = time.monotonic() + timeout
@@ -148,6 +148,7 @@ class Soak:
         sampler = threading.Thread(target=self._sampler, args=(stop,), daemon=True)
         sampler.start()
         t0 = time.monotonic()
+        cpu0 = time.process_time()
         period = 1.0 / self.rate
         late = 0
         for i in range(self.frames):
@@ -158,7 +159,9 @@ class Soak:
             elif now - target > period:
                 late += 1
             t = self.templates[i % len(self.templates)][0]
-            msg = Image(header=Header(stamp=self.rospy.Time(BASE_SECS + i, 0), frame_id="soak"), height=t.height,
+            stamp = self.rospy.Time.now() if self.real_stamps else self.rospy.Time(BASE_SECS + i, 0)
+            self.stamps[(stamp.secs, stamp.nsecs)] = i
+            msg = Image(header=Header(stamp=stamp, frame_id="soak"), height=t.height,
                         width=t.width, encoding=t.encoding, step=t.step, data=t.data)   # data shared, not copied
             self.t_pub[i] = time.monotonic()
             self.pub.publish(msg)
@@ -167,6 +170,7 @@ class Soak:
             if i % 200 == 0 and not self.alive():
                 break
         t_end = time.monotonic()
+        self.own_cpu_pct = 100.0 * (time.process_time() - cpu0) / max(1e-9, t_end - t0)
         deadline = t_end + 5.0
         while time.monotonic() < deadline and (self.frames - 1) not in self.results:
             time.sleep(0.1)
@@ -178,11 +182,16 @@ class Soak:
     def report(self, t0, t_end, late):
         published = len(self.t_pub)
         wrong = false = missed = 0
+        codes = dict(expected=0, read=0, missed=0, wrong=0, false=0)   # codes (not frames) in answered frames
         lat = []
-        for i, (t, texts) in sorted(self.results.items()):
+        for i, (t, since_stamp, texts) in sorted(self.results.items()):
             want = self.templates[i % len(self.templates)][1]
-            lat.append(t - self.t_pub[i])
+            lat.append(since_stamp if self.real_stamps else t - self.t_pub[i])
             got = set(texts)
+            codes["expected"] += len(want)
+            codes["read"] += len(got & want)
+            codes["missed"] += len(want - got)
+            codes["false" if not want else "wrong"] += len(got - want) + len(texts) - len(got)
             if not want and got:
                 false += 1
             elif got - want or len(texts) != len(set(texts)):
@@ -206,18 +215,20 @@ class Soak:
             "dropped": published - len(self.results), "publish_late": late,
             "rate_target_hz": self.rate, "rate_published_hz": round(published / duration, 2),
             "rate_processed_hz": round(len(self.results) / duration, 2), "duration_s": round(duration, 1),
+            "latency_from": "header stamp (publish time) -> arrival" if self.real_stamps else "publish -> arrival",
             "latency_ms": {"p50": round(1e3 * float(np.percentile(lat, 50)), 1),
+                           "p90": round(1e3 * float(np.percentile(lat, 90)), 1),
                            "p95": round(1e3 * float(np.percentile(lat, 95)), 1),
                            "p99": round(1e3 * float(np.percentile(lat, 99)), 1),
                            "max": round(1e3 * float(lat.max()), 1),
                            "first_tenth_mean": round(1e3 * float(lat[:tenth].mean()), 1),
                            "last_tenth_mean": round(1e3 * float(lat[-tenth:].mean()), 1)},
-            "wrong_codes": wrong, "false_codes": false, "missed_codes": missed,
+            "wrong_codes": wrong, "false_codes": false, "missed_codes": missed, "codes": codes,
             "rss_kb": {"first": rss_first, "after_warmup": rss_warm, "end": rss_end,
                        "max": max((r for _, r in rss), default=0), "warmup_frames": warm_n},
             "rss_growth_pct": round(100.0 * (rss_end - rss_warm) / rss_warm, 2) if rss_warm else None,
             "rss_slope_kb_per_1000_frames_second_half": round(slope, 1),
-            "node_cpu_pct": round(100 * cpu, 1),
+            "node_cpu_pct": round(100 * cpu, 1), "publisher_cpu_pct": round(getattr(self, "own_cpu_pct", 0.0), 1),
             "rss_series": [(n, r) for n, r in rss][:: max(1, len(rss) // 200)],
         }
 
@@ -226,23 +237,10 @@ class Soak:
         self.pub.unregister()
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _stop(proc, timeout=10):
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    except ProcessLookupError:
-        pass
+def progress(i, s):
+    last = s.samples[-1] if s.samples else (0, 0, 0, 0)
+    print(f"  {i:6d} frames published, {len(s.results):6d} answered, RSS {last[2] / 1024:.1f} MiB",
+          file=sys.stderr, flush=True)
 
 
 def main(argv=None) -> int:
@@ -255,56 +253,16 @@ def main(argv=None) -> int:
     ap.add_argument("--log-dir", type=Path, default=Path("/tmp/qrreader-soak"))
     args = ap.parse_args(argv)
 
-    import rosgraph
-    args.log_dir.mkdir(parents=True, exist_ok=True)
-    port = _free_port()
-    uri = f"http://127.0.0.1:{port}"
-    os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1", ROS_HOME=str(args.log_dir))
-    os.environ.pop("ROS_HOSTNAME", None)
-    core = subprocess.Popen(["roscore", "-p", str(port)], stdout=open(args.log_dir / "roscore.log", "w"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    node = None
-    try:
-        deadline = time.monotonic() + 30
-        while not rosgraph.is_master_online(uri):
-            if time.monotonic() > deadline:
-                raise RuntimeError("roscore did not come up")
-            time.sleep(0.1)
-        node_log = open(args.log_dir / "node.log", "w")
-        node = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", "__name:=qrreader_soak", "image:=/soak/image",
-                                 "qr_codes:=/soak/qr_codes", f"_backend:={args.backend}", "_stats_period:=30.0"],
-                                stdout=node_log, stderr=subprocess.STDOUT, start_new_session=True)
-        import rospy
-        rospy.init_node("soak", disable_signals=True)
-        pid = None
-        deadline = time.monotonic() + 60
-        while pid is None:
-            try:
-                pid = node_pid("/qrreader_soak")
-            except Exception:
-                if time.monotonic() > deadline or node.poll() is not None:
-                    raise RuntimeError(f"the node did not start: {(args.log_dir / 'node.log').read_text()[-2000:]}")
-                time.sleep(0.2)
+    node_args = ["image:=/soak/image", "qr_codes:=/soak/qr_codes", f"_backend:={args.backend}", "_stats_period:=30.0"]
+    with rosproc.master_and_node(args.log_dir, "qrreader_soak", node_args, caller="soak") as (node, pid):
         soak = Soak("/soak/image", "/soak/qr_codes", pid, args.frames, args.rate, alive=lambda: node.poll() is None,
                     encoding=args.encoding)
-
-        def progress(i, s):
-            last = s.samples[-1] if s.samples else (0, 0, 0, 0)
-            print(f"  {i:6d} frames published, {len(s.results):6d} answered, RSS {last[2] / 1024:.1f} MiB",
-                  file=sys.stderr, flush=True)
-
         rep = soak.run(progress)
         rep["node_alive"] = node.poll() is None
         rep["encoding"] = args.encoding
         rep["size"] = "640x480"
-        log = (args.log_dir / "node.log").read_text(errors="replace")
-        rep["node_backend"] = next((line.split("backend ", 1)[1] for line in log.splitlines() if "reading" in line
-                                    and "backend " in line), "?")
+        rep["node_backend"] = rosproc.node_backend(args.log_dir)
         soak.close()
-    finally:
-        if node is not None:
-            _stop(node)
-        _stop(core)
     series = rep.pop("rss_series")
     print(json.dumps(rep, indent=1))
     r = rep["rss_kb"]

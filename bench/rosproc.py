@@ -1,0 +1,100 @@
+"""ROS processes for the bench scripts (soak.py, throughput.py): a roscore of their own on a free port and the
+qrreader node started through rosrun, both in their own process groups so that stopping them stops their
+children too. test/ros/conftest.py has the same two small helpers for the test fixtures (a bench script does
+not import test fixtures).
+
+Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash`.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from xmlrpc.client import ServerProxy
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """SIGINT to the process group (roscore's children too), SIGKILL when it lingers."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    except ProcessLookupError:
+        pass
+
+
+def node_pid(node_name: str, caller: str = "/bench") -> int:
+    """The process id of a running ROS node (its XML-RPC getPid)."""
+    import rosgraph
+    uri = rosgraph.Master(caller).lookupNode(node_name)
+    code, _, pid = ServerProxy(uri).getPid(caller)
+    if code != 1:
+        raise RuntimeError(f"getPid failed on {node_name}")
+    return int(pid)
+
+
+@contextlib.contextmanager
+def master_and_node(log_dir: Path, node_name: str, node_args: list[str], caller: str):
+    """Starts roscore on a free port (environment set for it: ROS_MASTER_URI, ROS_IP, ROS_HOME = log_dir),
+    the qrreader node as /node_name with node_args (remappings, _params), and this process as the rospy node
+    `caller`; yields (node Popen, node pid). Logs: log_dir/roscore.log, log_dir/node.log. Stops both on exit."""
+    import rosgraph
+    log_dir.mkdir(parents=True, exist_ok=True)
+    port = free_port()
+    uri = f"http://127.0.0.1:{port}"
+    os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1", ROS_HOME=str(log_dir))
+    os.environ.pop("ROS_HOSTNAME", None)
+    core_log = open(log_dir / "roscore.log", "w")
+    core = subprocess.Popen(["roscore", "-p", str(port)], stdout=core_log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    node = None
+    node_log = None
+    try:
+        deadline = time.monotonic() + 30
+        while not rosgraph.is_master_online(uri):
+            if time.monotonic() > deadline or core.poll() is not None:
+                raise RuntimeError(f"roscore did not come up: {(log_dir / 'roscore.log').read_text()[-2000:]}")
+            time.sleep(0.1)
+        node_log = open(log_dir / "node.log", "w")
+        node = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", f"__name:={node_name}", *node_args],
+                                stdout=node_log, stderr=subprocess.STDOUT, start_new_session=True)
+        import rospy
+        rospy.init_node(caller, disable_signals=True)
+        pid = None
+        deadline = time.monotonic() + 60
+        while pid is None:
+            try:
+                pid = node_pid("/" + node_name, caller="/" + caller)
+            except Exception:
+                if time.monotonic() > deadline or node.poll() is not None:
+                    raise RuntimeError(f"the node did not start: {(log_dir / 'node.log').read_text()[-2000:]}")
+                time.sleep(0.2)
+        yield node, pid
+    finally:
+        if node is not None:
+            stop(node)
+        stop(core)
+        for f in (node_log, core_log):
+            if f is not None:
+                f.close()
+
+
+def node_backend(log_dir: Path) -> str:
+    """The backend the node reported at start ("opencl on <device>", "numpy"), from log_dir/node.log."""
+    log = (log_dir / "node.log").read_text(errors="replace")
+    return next((line.split("backend ", 1)[1].strip() for line in log.splitlines()
+                 if "reading" in line and "backend " in line), "?")
