@@ -48,53 +48,64 @@ def node_pid(node_name: str, caller: str = "/bench") -> int:
 
 
 @contextlib.contextmanager
-def master_and_node(log_dir: Path, node_name: str, node_args: list[str], caller: str):
-    """Starts roscore on a free port (environment set for it: ROS_MASTER_URI, ROS_IP, ROS_HOME = log_dir),
-    the qrreader node as /node_name with node_args (remappings, _params), and this process as the rospy node
-    `caller`; yields (node Popen, node pid). Logs: log_dir/roscore.log, log_dir/node.log. Stops both on exit."""
+def master(log_dir: Path, caller: str):
+    """Starts roscore on a free port (environment set for it: ROS_MASTER_URI, ROS_IP, ROS_HOME = log_dir) and
+    makes this process the rospy node `caller` (once per process: rospy cannot re-init); yields the master's
+    URI. Log: log_dir/roscore.log. Stops roscore on exit."""
     import rosgraph
     log_dir.mkdir(parents=True, exist_ok=True)
     port = free_port()
     uri = f"http://127.0.0.1:{port}"
     os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1", ROS_HOME=str(log_dir))
     os.environ.pop("ROS_HOSTNAME", None)
-    core_log = open(log_dir / "roscore.log", "w")
-    core = subprocess.Popen(["roscore", "-p", str(port)], stdout=core_log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    node = None
-    node_log = None
-    try:
-        deadline = time.monotonic() + 30
-        while not rosgraph.is_master_online(uri):
-            if time.monotonic() > deadline or core.poll() is not None:
-                raise RuntimeError(f"roscore did not come up: {(log_dir / 'roscore.log').read_text()[-2000:]}")
-            time.sleep(0.1)
-        node_log = open(log_dir / "node.log", "w")
-        node = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", f"__name:={node_name}", *node_args],
-                                stdout=node_log, stderr=subprocess.STDOUT, start_new_session=True)
-        import rospy
-        rospy.init_node(caller, disable_signals=True)
-        pid = None
-        deadline = time.monotonic() + 60
-        while pid is None:
-            try:
-                pid = node_pid("/" + node_name, caller="/" + caller)
-            except Exception:
-                if time.monotonic() > deadline or node.poll() is not None:
-                    raise RuntimeError(f"the node did not start: {(log_dir / 'node.log').read_text()[-2000:]}")
-                time.sleep(0.2)
-        yield node, pid
-    finally:
-        if node is not None:
-            stop(node)
-        stop(core)
-        for f in (node_log, core_log):
-            if f is not None:
-                f.close()
+    with open(log_dir / "roscore.log", "w") as core_log:
+        core = subprocess.Popen(["roscore", "-p", str(port)], stdout=core_log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        try:
+            deadline = time.monotonic() + 30
+            while not rosgraph.is_master_online(uri):
+                if time.monotonic() > deadline or core.poll() is not None:
+                    raise RuntimeError(f"roscore did not come up: {(log_dir / 'roscore.log').read_text()[-2000:]}")
+                time.sleep(0.1)
+            import rospy
+            rospy.init_node(caller, disable_signals=True)
+            yield uri
+        finally:
+            stop(core)
 
 
-def node_backend(log_dir: Path) -> str:
-    """The backend the node reported at start ("opencl on <device>", "numpy"), from log_dir/node.log."""
-    log = (log_dir / "node.log").read_text(errors="replace")
+@contextlib.contextmanager
+def node(log_path: Path, node_name: str, node_args: list[str]):
+    """The qrreader node as /node_name with node_args (remappings, _params), against the master of the
+    environment; yields (Popen, pid) once it answers getPid. Log: log_path. Stops it on exit."""
+    import rospy
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", f"__name:={node_name}", *node_args],
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            pid = None
+            deadline = time.monotonic() + 60
+            while pid is None:
+                try:
+                    pid = node_pid("/" + node_name, caller=rospy.get_name())
+                except Exception:
+                    if time.monotonic() > deadline or proc.poll() is not None:
+                        raise RuntimeError(f"the node did not start: {log_path.read_text()[-2000:]}")
+                    time.sleep(0.2)
+            yield proc, pid
+        finally:
+            stop(proc)
+
+
+@contextlib.contextmanager
+def master_and_node(log_dir: Path, node_name: str, node_args: list[str], caller: str):
+    """master() and node() together (node log: log_dir/node.log); yields (node Popen, node pid)."""
+    with master(log_dir, caller), node(log_dir / "node.log", node_name, node_args) as (proc, pid):
+        yield proc, pid
+
+
+def node_backend(log_path: Path) -> str:
+    """The backend the node reported at start ("opencl on <device>", "numpy"), from its log."""
+    log = log_path.read_text(errors="replace")
     return next((line.split("backend ", 1)[1].strip() for line in log.splitlines()
                  if "reading" in line and "backend " in line), "?")

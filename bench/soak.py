@@ -261,7 +261,7 @@ def main(argv=None) -> int:
         rep["node_alive"] = node.poll() is None
         rep["encoding"] = args.encoding
         rep["size"] = "640x480"
-        rep["node_backend"] = rosproc.node_backend(args.log_dir)
+        rep["node_backend"] = rosproc.node_backend(args.log_dir / "node.log")
         soak.close()
     series = rep.pop("rss_series")
     print(json.dumps(rep, indent=1))

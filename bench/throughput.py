@@ -1,0 +1,216 @@
+#!/usr/bin/env python3
+"""Node throughput (issue 5): replay camera-sized frames at a camera's rate through the running node.
+
+Starts a roscore of its own and, per backend, the node (`rosrun qrreader qrreader_node`, `~backend`), then
+publishes generated robot frames (bench/synth.py: clutter, perspective, blur, lighting, noise; 0, 1 and 5
+codes in turn, every text known) at a steady rate, each stamped with rospy.Time.now() just before its
+publish call, as a camera driver stamps. Every QRCodeArray that comes back is matched to its frame by the
+header stamp (the node copies the image's stamp).
+
+    source .venv/bin/activate; source ws/devel/setup.bash
+    python bench/throughput.py                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
+    python bench/throughput.py --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
+
+Reports per backend and encoding: frames published, answered (processed rate in Hz), dropped (published -
+answered, and the node's own counters from /diagnostics: received by its callback, processed, dropped
+because a newer frame arrived while it was busy; frames rospy dropped before the callback are the
+difference published - received), latency header stamp -> the QRCodeArray's arrival here (p50/p90/p99/max;
+the stamp is taken before the publish call, so this includes serialising and sending the frame), codes read
+vs expected in the answered frames (missed, wrong, false), node CPU % (its /proc times; 200 % = both cores
+of a 2-core machine), this publisher's CPU %, the node's mean decode time (from /diagnostics), and the load
+average before and after. Frames are sent after a warm-up of `--warmup` frames (not counted: first-frame
+buffer allocation at the new size). Exit status 1 when a code was wrong or false or the node died.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import rosproc  # noqa: E402
+from soak import Soak  # noqa: E402
+from synth import make_frame  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+NODE = "qrreader_throughput"
+COUNTERS = {"received": "frames received", "processed": "frames processed",
+            "dropped": "frames dropped (a newer one arrived)", "skipped": "frames skipped (unreadable)"}
+
+
+def make_templates(width, height, encoding, per_count=3, counts=(0, 1, 5), seed=0):
+    """[(sensor_msgs/Image without header, frozenset of texts)], code counts in turn: 0, 1, 5, 0, 1, 5, ..."""
+    import cv2
+    from sensor_msgs.msg import Image
+    out = []
+    for k in range(per_count):
+        for n in counts:
+            f = make_frame(width, height, n, seed + 100 * k + n)
+            if encoding == "mono8":
+                data, step = f.grey, width
+            elif encoding == "bgr8":
+                data, step = cv2.cvtColor(f.grey, cv2.COLOR_GRAY2BGR), 3 * width
+            elif encoding == "rgb8":
+                data, step = cv2.cvtColor(f.grey, cv2.COLOR_GRAY2RGB), 3 * width
+            else:
+                raise ValueError(f"encoding mono8, bgr8 or rgb8, not {encoding!r}")
+            out.append((Image(height=height, width=width, encoding=encoding, step=step, data=data.tobytes()),
+                        frozenset(f.texts)))
+    return out
+
+
+class Diagnostics:
+    """The node's latest /diagnostics values (its 'reader' status) and the decode-time means seen."""
+
+    def __init__(self, node_name):
+        import rospy
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node_name, self.lock = node_name, threading.Lock()
+        self.values, self.decode_ms, self.latency_ms = {}, [], []
+        self.sub = rospy.Subscriber("/diagnostics", DiagnosticArray, self._on, queue_size=10)
+
+    def _on(self, msg):
+        for st in msg.status:
+            if st.name.startswith(self.node_name):
+                values = {kv.key: kv.value for kv in st.values}
+                with self.lock:
+                    self.values = values
+                    if values.get("decode time mean (ms)", "-") != "-":
+                        self.decode_ms.append(float(values["decode time mean (ms)"]))
+                    if values.get("latency mean (ms)", "-") != "-":
+                        self.latency_ms.append(float(values["latency mean (ms)"]))
+
+    def counters(self):
+        with self.lock:
+            return {k: int(self.values.get(v, 0)) for k, v in COUNTERS.items()}
+
+    def wait_for_update(self, timeout=5.0):
+        with self.lock:
+            old = self.values
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if self.values is not old and self.values:
+                    return
+            time.sleep(0.1)
+
+    def close(self):
+        self.sub.unregister()
+
+
+def run_one(templates, pid, alive, diag, rate, frames, warmup):
+    """One replay (after a warm-up replay that is not counted); Soak's report plus the node's counters."""
+    if warmup:
+        w = Soak("/tp/image", "/tp/qr_codes", pid, warmup, rate, alive=alive, templates=templates, real_stamps=True)
+        w.run()
+        w.close()
+    diag.wait_for_update()
+    before = diag.counters()
+    decode_from, latency_from = len(diag.decode_ms), len(diag.latency_ms)
+    load0 = os.getloadavg()
+    s = Soak("/tp/image", "/tp/qr_codes", pid, frames, rate, alive=alive, templates=templates, real_stamps=True)
+
+    def progress(i, s):
+        print(f"  {i:6d} frames published, {len(s.results):6d} answered", file=sys.stderr, flush=True)
+
+    rep = s.run(progress)
+    s.close()
+    diag.wait_for_update()
+    time.sleep(0.3)
+    diag.wait_for_update()
+    after = diag.counters()
+    rep.pop("rss_series", None)
+    rep["node_counters"] = {k: after[k] - before[k] for k in after}
+    rep["node_counters"]["lost_before_callback"] = rep["frames_published"] - rep["node_counters"]["received"]
+    dec = diag.decode_ms[decode_from:]
+    rep["node_decode_ms_median_of_5s_windows"] = round(float(np.median(dec)), 1) if dec else None
+    lat = diag.latency_ms[latency_from:]    # the node's own: stamp -> its publish call
+    rep["node_latency_ms_median_of_5s_windows"] = round(float(np.median(lat)), 1) if lat else None
+    rep["loadavg_start"] = [round(v, 2) for v in load0]
+    rep["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
+    return rep
+
+
+def summary(rep):
+    lat, c, n = rep["latency_ms"], rep["codes"], rep["node_counters"]
+    return (f"{rep['backend']} {rep['size']} {rep['encoding']} at {rep['rate_target_hz']:g} Hz, "
+            f"{rep['duration_s']} s: {rep['frames_published']} published, {rep['frames_answered']} answered "
+            f"({rep['rate_processed_hz']} Hz), {rep['dropped']} dropped (node: {n['received']} received, "
+            f"{n['dropped']} dropped in its mailbox, {n['lost_before_callback']} never reached it); latency "
+            f"stamp->arrival p50 {lat['p50']} / p90 {lat['p90']} / p99 {lat['p99']} / max {lat['max']} ms; "
+            f"codes {c['read']}/{c['expected']} read, {c['missed']} missed, {c['wrong']} wrong, {c['false']} false; "
+            f"node CPU {rep['node_cpu_pct']} %, publisher CPU {rep['publisher_cpu_pct']} %, decode "
+            f"{rep['node_decode_ms_median_of_5s_windows']} ms, node's own latency (stamp->publish) "
+            f"{rep['node_latency_ms_median_of_5s_windows']} ms; load {rep['loadavg_start'][0]} -> "
+            f"{rep['loadavg_end'][0]}")
+
+
+def table_row(rep):
+    lat, c = rep["latency_ms"], rep["codes"]
+    return (f"| {rep['backend']} | {rep['encoding']} | {rep['frames_published']} | {rep['rate_processed_hz']} Hz | "
+            f"{rep['dropped']} ({100 * rep['dropped'] / max(rep['frames_published'], 1):.0f} %) | "
+            f"{lat['p50']} / {lat['p90']} / {lat['p99']} / {lat['max']} ms | {c['read']}/{c['expected']} "
+            f"({c['wrong']} wrong, {c['false']} false) | {rep['node_cpu_pct']} % | "
+            f"{rep['loadavg_start'][0]} / {rep['loadavg_end'][0]} |")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--size", default="1920x1080")
+    ap.add_argument("--rate", type=float, default=30.0, help="frames per second (default 30)")
+    ap.add_argument("--seconds", type=float, default=60.0, help="per backend and encoding (default 60)")
+    ap.add_argument("--warmup", type=int, default=30, help="frames sent first and not counted (default 30)")
+    ap.add_argument("--backends", default="opencl,numpy", help="comma list of auto, opencl, numpy")
+    ap.add_argument("--encodings", default="bgr8", help="comma list of bgr8, rgb8, mono8")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--log-dir", type=Path, default=Path("/tmp/qrreader-throughput"))
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    frames = int(round(args.seconds * args.rate))
+    commit = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
+                            text=True).stdout.strip()
+    out = {"size": args.size, "rate_hz": args.rate, "frames": frames, "commit": commit, "nproc": os.cpu_count(),
+           "loadavg_start": [round(v, 2) for v in os.getloadavg()], "runs": []}
+    bad = False
+    with rosproc.master(args.log_dir, "throughput"):
+        diag = Diagnostics(NODE)
+        templates = {e: make_templates(w, h, e) for e in args.encodings.split(",")}
+        for backend in args.backends.split(","):
+            log = args.log_dir / f"node-{backend}.log"
+            node_args = ["image:=/tp/image", "qr_codes:=/tp/qr_codes", f"_backend:={backend}", "_stats_period:=0",
+                         "_use_camera_info:=false"]
+            with rosproc.node(log, NODE, node_args) as (node, pid):
+                for enc, tpl in templates.items():
+                    print(f"{backend} {enc}: {frames} frames {args.size} at {args.rate:g} Hz", file=sys.stderr)
+                    rep = run_one(tpl, pid, lambda: node.poll() is None, diag, args.rate, frames, args.warmup)
+                    rep.update(backend=backend, node_backend=rosproc.node_backend(log), encoding=enc,
+                               size=args.size, node_alive=node.poll() is None)
+                    out["runs"].append(rep)
+                    print(summary(rep), file=sys.stderr, flush=True)
+                    bad |= bool(rep["codes"]["wrong"] or rep["codes"]["false"] or not rep["node_alive"])
+        diag.close()
+    out["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
+    print(json.dumps(out, indent=1))
+    print(f"\ncommit {commit}, {os.cpu_count()} CPUs, load {out['loadavg_start']} -> {out['loadavg_end']}")
+    print("| backend | encoding | frames | processed | dropped | latency p50 / p90 / p99 / max | codes read | "
+          "node CPU | load start / end |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for rep in out["runs"]:
+        print(table_row(rep))
+    for rep in out["runs"]:
+        print(summary(rep))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=1))
+    return int(bad)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
