@@ -21,6 +21,7 @@ _COLOUR16 = {"bgr16": cv2.COLOR_BGR2GRAY, "rgb16": cv2.COLOR_RGB2GRAY, "bgra16":
 _BAYER16 = ("bayer_rggb16", "bayer_bggr16", "bayer_gbrg16", "bayer_grbg16")
 _FLOAT = ("32FC1", "64FC1")
 _OPENCV8 = ("8UC3", "8UC4")      # OpenCV's own channel order: BGR, BGRA
+_BGR8 = ("bgr8",)                 # already what the reader takes: a view of the data, no cv_bridge copy
 # 4:2:2 YUV, two bytes per pixel: the offset of Y in each pair. ROS calls UYVY "yuv422" and YUYV
 # "yuv422_yuy2"; drivers also write the FOURCC names. Y is the luma itself: no colour round trip.
 _YUV422 = {"yuv422": 1, "uyvy": 1, "yuv422_yuy2": 0, "yuyv": 0, "yuy2": 0}
@@ -42,7 +43,9 @@ def image_to_array(msg, bridge: CvBridge) -> np.ndarray:
 
     8-bit grey passes through; 16-bit grey, 16-bit colour (turned grey) and float grey are stretched from
     the frame's min..max to 8 bit; yuv422 (UYVY / YUYV) gives its Y plane; 8-bit colour and bayer (16-bit
-    bayer after the stretch) go through cv_bridge to bgr8; 8UC3 / 8UC4 are taken as BGR / BGRA.
+    bayer after the stretch) go through cv_bridge to bgr8; bgr8 itself (a camera's usual) passes through as a
+    read-only view of the message data (cv_bridge would copy the 6 MB of a 1080p frame); 8UC3 / 8UC4 are
+    taken as BGR / BGRA.
     is_bigendian and row padding (step > width * pixel size) are honoured.
     """
     encoding = str(msg.encoding)
@@ -65,7 +68,7 @@ def image_to_array(msg, bridge: CvBridge) -> np.ndarray:
         if encoding.lower() in _YUV422:
             pairs = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width * 2)
             return np.ascontiguousarray(pairs[:, _YUV422[encoding.lower()]::2])
-        if encoding in _GREY:
+        if encoding in _GREY or encoding in _BGR8:
             return bridge.imgmsg_to_cv2(msg, "passthrough")
         if encoding in _OPENCV8:
             return np.ascontiguousarray(bridge.imgmsg_to_cv2(msg, "passthrough"))
