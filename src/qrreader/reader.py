@@ -26,6 +26,12 @@ BACKENDS = ("auto", "opencl", "numpy")
 ZBAR_CALLS_PER_CODE = 6
 ZBAR_PIXELS = 4_000_000          # and crop pixels per frame: a noisy 390x390 crop takes ZBar ~0.1 s
 ZBAR_PIXELS_PER_CODE = 500_000
+# ZBar budget shares: the first pass may spend all of zbar_budget / ZBAR_PIXELS, each extra pass half of
+# it (false triplets of the first pass must not leave nothing for the pass that finds a code's own
+# finders: 5 codes of the BoofCV dev half), and the frame 1.5 times it in all
+FIRST_PASS_SHARE = 1.0
+EXTRA_PASS_SHARE = 0.5
+FRAME_SHARE = 1.5
 
 
 class Reader:
@@ -41,9 +47,10 @@ class Reader:
     max_candidates: finder triplets considered per pass, best first.
     max_failures: a pass stops decoding after this many triplets that did not decode, plus two for
     every code it read (dense scenes need more tries).
-    zbar_budget: ZBar calls per frame (plus ZBAR_CALLS_PER_CODE for every code read): bounds the work a
-    texture can cause (a code reads in 1-3 calls; one textured photo made 162 calls, 20 Mpx, 23 s on the
-    2-core dev VM before this budget, ~5 s with it), and so do ZBAR_PIXELS of crops.
+    zbar_budget: ZBar calls per pass (plus ZBAR_CALLS_PER_CODE for every code read; extra passes half,
+    the frame 1.5 times it): bounds the work a texture can cause (a code reads in 1-3 calls; one textured
+    photo made 162 calls, 20 Mpx, 23 s on the 2-core dev VM before this budget, ~7 s with it), and so do
+    ZBAR_PIXELS of crops.
     """
 
     def __init__(self, backend: str = "auto", device: str | None = None, window: int | None = None,
@@ -112,10 +119,12 @@ class Reader:
             return self._decode(grey)
 
     def _decode(self, grey: np.ndarray) -> list[QRCode]:
-        """Up to three passes: the frame with the automatic (or given) window and C. When finder patterns
+        """Up to four passes: the frame with the automatic (or given) window and C. When finder patterns
         are left over that no code used: again with a window fitted to them if theirs does not suit, and
-        with half the threshold offset (faint codes). When nothing was read in a large frame: the frame
-        scaled down (modules too large for any window, and blur and print texture, shrink with it)."""
+        with half the threshold offset (faint codes). When still nothing was read in a large frame: the
+        frame scaled down (modules too large for any window, and blur and print texture, shrink with it;
+        measured on the BoofCV dev half: +7 codes, close and monitor photos, over running it only when no
+        other pass was planned)."""
         timing = {"threshold_scan_ms": 0.0, "finders_ms": 0.0, "corners_decode_ms": 0.0, "passes": 0,
                   "failures": 0, "zbar_calls": 0, "zbar_px": 0}
         found: list[QRCode] = []
@@ -125,7 +134,7 @@ class Reader:
         grey = stretch_contrast(grey)
         h, w = grey.shape
         window = self.window or auto_window(h, w)
-        left, want = self._pass(grey, 1, window, self.C, found, timing)
+        left, want = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
         plan = []
         # more passes when finder patterns are left over that no code used (a code whose other finders
         # this threshold lost): with half the offset C always; with a window fitted to them when two or
@@ -136,19 +145,18 @@ class Reader:
             plan.append((f, check_odd(want // f), self.C))
         if left >= 1 and self.C >= 4:
             plan.append((1, window, self.C // 2))
-        if not found and not plan and self.window is None and min(h, w) >= 800:
-            # about 600 px on the short side; a window of a sixth of it holds the finder centre of a
-            # code that fills the frame, and the averaging removes blur, noise and print texture
-            f = max(2, int(round(min(h, w) / 600.0)))
-            plan.append((f, check_odd(min(h, w) // f // 6), self.C))
         for scale, win, c in plan[:2]:
-            if timing.get("zbar_over"):
-                break
-            self._pass(grey, scale, win, c, found, timing)
+            self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE)
+        if not found and self.window is None and min(h, w) >= 800:
+            # about 600 px on the short side (a quarter of the pixels or fewer: cheap); a window of a
+            # sixth of it holds the finder centre of a code that fills the frame, and the averaging
+            # removes blur, noise and print texture
+            f = max(2, int(round(min(h, w) / 600.0)))
+            self._pass(grey, f, check_odd(min(h, w) // f // 6), self.C, found, timing, share=EXTRA_PASS_SHARE)
         self.last_timing = timing
         return found
 
-    def _pass(self, grey, scale, window, c, found, timing):
+    def _pass(self, grey, scale, window, c, found, timing, share):
         """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
         Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
         None): the finder's 3-module centre must fit in the window; small blurred modules want a small one."""
@@ -156,6 +164,11 @@ class Reader:
                                                    interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
         timing["passes"] += 1
+        # each pass its own ZBar budget: false triplets of one pass (texture, a neighbour's finders)
+        # must not leave nothing for the pass that finds the code's own finders
+        timing["zbar_over"] = False
+        timing["budget"] = (share * self.zbar_budget, share * ZBAR_PIXELS,
+                            timing["zbar_calls"], timing["zbar_px"], len(found))
         dark, rows, cols = self._threshold_scan(small, window, c)
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
@@ -199,7 +212,7 @@ class Reader:
         left = [i for i in range(len(fp)) if i not in used]
         if not left or len(left) > 40:
             return 0, None   # nothing left over, or a texture's worth: no more passes
-        want = int(round(6 * float(np.median(fp.module[left])) * scale)) | 1
+        want = int(round(6 * _leftover_module(fp, left) * scale)) | 1
         want = max(want, 15)
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
             return len(left), None
@@ -258,13 +271,30 @@ class Reader:
         except cv2.error:
             return None
         t = self._timing
-        if (t["zbar_calls"] >= self.zbar_budget + ZBAR_CALLS_PER_CODE * t["codes"]
-                or t["zbar_px"] + crop.size > ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * t["codes"]):
+        calls, px, calls0, px0, codes0 = t.get("budget", (self.zbar_budget, ZBAR_PIXELS, 0, 0, 0))
+        new = t["codes"] - codes0
+        n = t["codes"]
+        if (t["zbar_calls"] - calls0 >= calls + ZBAR_CALLS_PER_CODE * new
+                or t["zbar_px"] - px0 + crop.size > px + ZBAR_PIXELS_PER_CODE * new
+                or t["zbar_calls"] >= FRAME_SHARE * self.zbar_budget + ZBAR_CALLS_PER_CODE * n
+                or t["zbar_px"] + crop.size > FRAME_SHARE * ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * n):
             t["zbar_over"] = True      # spent: on textures ZBar can take 50 ms a crop
             return None
         t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
         return self._zbar.read(crop)
+
+
+def _leftover_module(fp, left) -> float:
+    """Typical module size of the left-over finder patterns, for the window of the next pass: their
+    median weighted by hits. A code's lost finders are big, with many hits each; texture makes many
+    small ones that would pull a plain median down (a dark 4032x3024 photo: three finders of two codes
+    at 16 px among 15 texture patterns at 3-5 px asked for a window of 21, not ~99)."""
+    idx = np.asarray(left)
+    m = fp.module[idx]
+    o = np.argsort(m)
+    cw = np.cumsum(np.asarray(fp.strength, np.float64)[idx][o])
+    return float(m[o][np.searchsorted(cw, 0.5 * cw[-1])])
 
 
 def check_odd(w: int) -> int:

@@ -47,12 +47,55 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     return vals > mean if inverted else vals < mean
 
 
+def alignment_positions(size: int) -> list[int]:
+    """Row/column indices of the alignment pattern centres of a code of `size` modules (ISO 18004
+    Annex E: the first at 6, the rest evenly spaced from the far side in even steps)."""
+    v = (size - 17) // 4
+    if v < 2 or (size - 17) % 4:
+        return []
+    n = v // 7 + 2
+    step = 26 if v == 32 else (v * 4 + n * 2 + 1) // (n * 2 - 2) * 2
+    return [6] + sorted(size - 7 - i * step for i in range(n - 1))
+
+
+def function_patterns(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mask, dark) size x size bool arrays: where a code's function patterns are (finders with their
+    separators, timing patterns, alignment patterns) and which of those modules are dark."""
+    mask = np.zeros((size, size), bool)
+    dark = np.zeros((size, size), bool)
+    r = np.arange(7)
+    ring = np.maximum(np.abs(r[:, None] - 3), np.abs(r[None, :] - 3))
+    finder = (ring != 2)                            # 7x7: dark outer ring and 3x3 centre
+    for y, x in ((0, 0), (0, size - 7), (size - 7, 0)):
+        y0, x0 = max(y - 1, 0), max(x - 1, 0)
+        mask[y0:y + 8, x0:x + 8] = True             # with the light separator
+        dark[y:y + 7, x:x + 7] = finder
+    t = np.arange(8, size - 8)
+    mask[6, t] = mask[t, 6] = True
+    dark[6, t] = dark[t, 6] = (t % 2 == 0)
+    pos = alignment_positions(size)
+    a = np.arange(5)
+    al = np.maximum(np.abs(a[:, None] - 2), np.abs(a[None, :] - 2)) != 1
+    for cy in pos:
+        for cx in pos:
+            if (cy, cx) in ((6, 6), (6, pos[-1]), (pos[-1], 6)):
+                continue                            # under a finder
+            mask[cy - 2:cy + 3, cx - 2:cx + 3] = True
+            dark[cy - 2:cy + 3, cx - 2:cx + 3] = al
+    return mask, dark
+
+
 def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_PER_MODULE,
                 quiet: int = QUIET, inverted: bool = False) -> np.ndarray:
     """The module grid sampled (sample_modules) and rendered as a clean code: `size` x `size` modules of
-    ppm px with a white quiet zone. ZBar then reads a perfect picture; a damaged or unevenly lit code
-    that confuses ZBar's own sampling of a crop often reads this way."""
+    ppm px with a white quiet zone, the function patterns (finders, timing, alignment) drawn as the
+    standard has them. ZBar then reads a perfect picture; a damaged, stained or unevenly lit code
+    that confuses ZBar's own sampling of a crop, or its finder search, often reads this way (ZBar finds
+    the code by its finder patterns first: a stain in one of them hides the whole code from it)."""
     dark = sample_modules(grey, corners, size, inverted)
+    if 21 <= size <= 177 and (size - 17) % 4 == 0:
+        mask, fdark = function_patterns(size)
+        dark = np.where(mask, fdark, dark)
     side = size + 2 * quiet
     out = np.full((side, side), 255, np.uint8)
     out[quiet:quiet + size, quiet:quiet + size] = np.where(dark, 0, 255)

@@ -342,25 +342,26 @@ def test_frames_without_a_code_give_no_code(numpy_reader, name):
 @pytest.mark.parametrize("name", ["binary noise 2 px", "finder-ratio stripes 3 px"])
 def test_worst_case_frame_time_is_bounded(numpy_reader, name):
     """A 640x480 frame of texture gives no code and bounded work: at most max_failures triplets that do
-    not decode per pass, at most three passes. (The time it takes is a benchmark's business:
+    not decode per pass, at most four passes. (The time it takes is a benchmark's business:
     bench/fuzz.py reports the slowest inputs; on the 2-core dev VM these two took 0.3-2.5 s.)"""
     img = binary_noise(2, (480, 640)) if name.startswith("binary") else finder_stripes((480, 640), module=3)
     codes = numpy_reader.decode(img)
     t = numpy_reader.last_timing
     assert codes == []
-    assert t["passes"] <= 3
+    assert t["passes"] <= 4
     assert t["failures"] <= numpy_reader.max_failures * t["passes"]
 
 
 def test_zbar_work_per_frame_is_bounded(numpy_reader, monkeypatch):
-    """Counted, not timed (ZBar is stubbed out: nothing decodes in this photo anyway): at most 4 Mpx of crops."""
+    """Counted, not timed (ZBar is stubbed out: nothing decodes in this photo anyway): at most 6 Mpx of crops
+    (4 Mpx in the first pass, 2 in each extra one, 6 in all)."""
     from qrreader import zbar
     from qrreader.cli import load_image
     pixels = []
     monkeypatch.setattr(zbar.ZBar, "_scan", lambda self, scanner, crop: pixels.append(crop.size) or [])
     img = 255 - load_image(ROOT / "test" / "data" / "falsepositives" / "falsepositives-2_01.webp")
     assert numpy_reader.decode(img) == []
-    assert sum(pixels) <= 4_000_000, f"{len(pixels)} ZBar calls, {sum(pixels) / 1e6:.1f} Mpx"
+    assert sum(pixels) <= 6_000_000, f"{len(pixels)} ZBar calls, {sum(pixels) / 1e6:.1f} Mpx"
 
 
 # ------------------------------------------------------------------ OpenCL failing mid-run
