@@ -124,3 +124,31 @@ def test_bresenham_matches_the_iterative_algorithm():
 def test_snap_size():
     assert snap_size(14) == 21 and snap_size(14.9) == 21 and snap_size(18.2) == 25
     assert snap_size(500) == 177 and snap_size(3) == 21
+
+
+@pytest.mark.parametrize("version", range(1, 41))
+def test_function_patterns_match_a_real_code(version):
+    """The finders, separators, timing and alignment patterns that render_grid draws are those of a real
+    code of every version (segno's matrices)."""
+    import segno
+    from qrreader.rectify import function_patterns
+    m = np.array([list(r) for r in segno.make_qr("x", version=version, error="l").matrix], bool)
+    mask, dark = function_patterns(m.shape[0])
+    assert mask.sum() > 3 * 64
+    assert np.array_equal(m[mask], dark[mask])
+
+
+def test_render_grid_draws_a_stained_finder_clean():
+    """A code whose finder centre is stained light (ZBar then misses the code) reads from the grid
+    rendering: the function patterns are drawn, the data modules sampled."""
+    import segno
+    from qrreader.rectify import render_grid
+    from qrreader.zbar import ZBar
+    m = np.array([list(r) for r in segno.make_qr("stained finder", error="h").matrix], np.uint8)
+    n = m.shape[0]
+    img = np.kron(1 - np.pad(m, 4), np.ones((6, 6), np.uint8)) * 255
+    img[(4 + 2) * 6:(4 + 5) * 6, (4 + 2) * 6:(4 + 4) * 6] = 255       # light stain over the TL centre
+    corners = np.array([[24, 24], [24 + 6 * n, 24], [24 + 6 * n, 24 + 6 * n], [24, 24 + 6 * n]], float)
+    assert ZBar().read(img) is None
+    res = ZBar().read(render_grid(img, corners, n))
+    assert res is not None and res[0] == "stained finder"
