@@ -225,6 +225,7 @@ class Reader:
         quad = locate(dark, fp, t)
         if scale != 1:
             quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
+        centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
         self.last_candidates.append(quad)
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
         for how in ("crop", "grid", "binarized"):
@@ -238,14 +239,11 @@ class Reader:
                 if res is not None:
                     return _result(q, res)
         # version 2 and up: the homography through the alignment pattern
-        centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
-        for size in (quad.size,):
-            if size < 25 or size > 177:
-                continue
-            sized = Quad(quad.corners, size, quad.module * quad.size / size, quad.pol, quad.finders, [])
-            aq = alignment_quad(grey, sized, centres)
-            if aq is None:
-                continue
+        size = quad.size
+        if size < 25 or size > 177:
+            return None
+        aq = alignment_quad(grey, quad, centres)
+        if aq is not None:
             self.last_candidates.append(aq)
             for how in ("crop", "grid"):
                 res = self._read_quad(grey, aq, how)
