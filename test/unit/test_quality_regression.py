@@ -38,3 +38,27 @@ def test_boofcv_sample_rate_does_not_fall(numpy_reader):
     assert total == CODES
     assert found >= FOUND_AT_LEAST, f"{found}/{total} codes read on the sample (was {FOUND_AT_LEAST + 2})"
     assert fp == 0
+
+
+# Photos read only since the reader's pass plan changed (a ZBar budget per pass, the fitted window from
+# the hit-weighted module of the left-over finders, the scaled-down pass whenever a large frame has no
+# code yet) and since the grid rendering draws the function patterns: 9 codes, each a case of its own.
+RECENT = {"detection/brightness/image007.jpg": 3, "detection/brightness/image009.jpg": 3,
+          "detection/close/image005.jpg": 1, "detection/monitor/image007.jpg": 1,
+          "detection/glare/image013.jpg": 1}
+
+
+@pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
+def test_photos_read_since_the_pass_plan_change(numpy_reader):
+    import csv
+
+    from qrreader.cli import load_image
+    rows = {r["file"]: r for r in csv.DictReader(open(DATA / "manifest.csv"))}
+    got = {}
+    for f in RECENT:
+        labels = [np.array(c, float) for c in json.loads(rows[f]["corners"])]
+        codes = numpy_reader.decode(load_image(DATA / f))
+        s = score_image(Truth(len(labels), [], labels), [Report(c.text, c.data, c.corners) for c in codes])
+        got[f] = s.found
+        assert s.fp == 0, f
+    assert sum(got.values()) >= sum(RECENT.values()) - 1, got
