@@ -340,3 +340,52 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
     if not np.all(np.isfinite(corners)):
         return None
     return Quad(corners, n, quad.module, quad.pol, quad.finders, [])
+
+
+def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) -> int | None:
+    """The size of a code counted on its timing patterns: along row 6 between the top-left and the
+    top-right finder, and along column 6 between the top-left and the bottom-left one, the light runs
+    are the two separators and the timing pattern's (n - 17) / 2 light modules, so n = 2 * runs + 13.
+    Counting transitions does not depend on the module size, which the finders' run widths give only to
+    10-20 % on blurred photos (7 % is a version off at v40). module = (the top-left finder's module
+    across the first line, across the second): for the step of ~3 modules from the centres to row 6,
+    which is searched (the row with the most light runs: data rows alternate about half as often).
+    None unless both lines give the same valid size."""
+    tl, tr, bl = (np.asarray(c, np.float64) for c in centres)
+    sizes = []
+    for far, other, m_across in ((tr, bl, module[0]), (bl, tr, module[1])):
+        d = far - tl
+        length = float(np.hypot(*d))
+        across = other - tl
+        across = across / max(float(np.hypot(*across)), 1e-9)
+        if length < 14 * m_across or m_across < 1.0:
+            return None
+        # from 2.5 modules past one centre to 2.5 before the other: both ends in the finders' dark rings
+        trim = 2.5 * m_across / length
+        steps = int(np.ceil(length * 2))            # two samples per pixel
+        s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
+        k = max(3, int(round(8 * m_across)) | 1)    # ~4 modules of samples: the pattern's mid-grey
+        counts = []
+        for off in np.arange(2.4, 3.61, 0.2):
+            pts = tl[None, :] + s[:, None] * d[None, :] + off * m_across * across[None, :]
+            if pts.min() < 0 or pts[:, 0].max() > grey.shape[1] - 1 or pts[:, 1].max() > grey.shape[0] - 1:
+                return None
+            v = cv2.remap(grey, pts[:, 0].astype(np.float32).reshape(-1, 1),
+                          pts[:, 1].astype(np.float32).reshape(-1, 1), cv2.INTER_LINEAR).ravel().astype(np.float64)
+            if pol:
+                v = 255.0 - v
+            mean = np.convolve(np.pad(v, k // 2, mode="edge"), np.ones(k) / k, mode="valid")
+            light = (v > mean).astype(np.int8)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], light, [0]])))
+            runs = edges[1::2] - edges[0::2]
+            inner = (edges[0::2] > 0) & (edges[1::2] < len(v))     # not touching the ends
+            counts.append(int(np.sum((runs >= max(1.0, 2 * m_across / 3)) & inner)))
+        c = max(counts)
+        j = counts.index(c)
+        if not ((j > 0 and counts[j - 1] == c) or (j + 1 < len(counts) and counts[j + 1] == c)):
+            return None                             # one offset alone: noise, not the timing row
+        sizes.append(2 * c + 13)
+    n = sizes[0]
+    if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
+        return None
+    return n

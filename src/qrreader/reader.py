@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from . import scan as _scan
-from .corners import Quad, alignment_quad, locate
+from .corners import Quad, alignment_quad, locate, timing_size
 from .errors import BackendError
 from .finders import find_patterns
 from .grouping import find_triplets
@@ -26,6 +26,9 @@ BACKENDS = ("auto", "opencl", "numpy")
 ZBAR_CALLS_PER_CODE = 6
 ZBAR_PIXELS = 4_000_000          # and crop pixels per frame: a noisy 390x390 crop takes ZBar ~0.1 s
 ZBAR_PIXELS_PER_CODE = 500_000
+SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
+TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
+UNCOUNTED = object()
 # ZBar budget shares: the first pass may spend all of zbar_budget / ZBAR_PIXELS, each extra pass half of
 # it (false triplets of the first pass must not leave nothing for the pass that finds a code's own
 # finders: 5 codes of the BoofCV dev half), and the frame 1.5 times it in all
@@ -184,7 +187,15 @@ class Reader:
         triplets = find_triplets(fp, self.max_candidates, dark)
         t2 = time.perf_counter()
         used: set = set()
-        for t in triplets:
+        # triplets whose timing patterns count a valid size first (of the best TIMING_RANK): a code's own
+        # finders have them between them, a texture's or a neighbour's rarely; the ZBar budget and the
+        # failure limit then go to them before the others (high_version photos: a v40 code's right
+        # triplet ranked 9th, behind 8 false ones that spent the budget)
+        head = min(len(triplets), TIMING_RANK)
+        sizes = [self._timing_size(grey, fp, t, scale) for t in triplets[:head]]
+        order = sorted(range(head), key=lambda k: sizes[k] is None) + list(range(head, len(triplets)))
+        for k in order:
+            t = triplets[k]
             if timing.get("zbar_over"):
                 break
             if failures >= self.max_failures + 2 * (len(found) - found_before):
@@ -192,7 +203,7 @@ class Reader:
                 #         scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped above)
-            code = self._read_triplet(grey, dark, fp, t, scale)
+            code = self._read_triplet(grey, dark, fp, t, scale, sizes[k] if k < head else UNCOUNTED)
             if code is None:
                 failures += 1
                 timing["failures"] += 1
@@ -218,7 +229,14 @@ class Reader:
             return len(left), None
         return len(left), want
 
-    def _read_triplet(self, grey, dark, fp, t, scale=1):
+    @staticmethod
+    def _timing_size(grey, fp, t, scale):
+        centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+        mod = (float(fp.module_along(t.tl, centres[2] - centres[0])) * scale,
+               float(fp.module_along(t.tl, centres[1] - centres[0])) * scale)
+        return timing_size(grey, centres, mod, int(fp.pol[t.tl]))
+
+    def _read_triplet(self, grey, dark, fp, t, scale=1, counted=None):
         """Try the renderings of a triplet's code, most likely first (measured on the zxing sets: the
         plain crop of the first quad reads ~95 % of what is read at all). ZBar reads mirrored codes
         by itself; its corner points then give the code's own corner order and whether it was mirrored."""
@@ -226,6 +244,12 @@ class Reader:
         if scale != 1:
             quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
         centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+        if quad.size >= SIZE_FROM_TIMING:
+            # the finder spacing over their module gives the size; the timing patterns count it
+            n = self._timing_size(grey, fp, t, scale) if counted is UNCOUNTED else counted
+            if n is not None and n != quad.size:
+                quad = Quad(quad.corners, n, quad.module * quad.size / n, quad.pol, quad.finders,
+                            quad.alternatives)
         self.last_candidates.append(quad)
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
         for how in ("crop", "grid", "binarized"):

@@ -152,3 +152,32 @@ def test_render_grid_draws_a_stained_finder_clean():
     assert ZBar().read(img) is None
     res = ZBar().read(render_grid(img, corners, n))
     assert res is not None and res[0] == "stained finder"
+
+
+@pytest.mark.parametrize("version", [2, 7, 10, 20, 33, 40])
+@pytest.mark.parametrize("blur,err", [(0.0, (1.15, 0.85)), (0.4, (1.0, 1.0)), (0.4, (0.85, 1.15))])
+def test_timing_size_counts_the_timing_patterns(version, blur, err):
+    """The size from the timing patterns is exact with the finders' module off by 15 % (which would put
+    a v40 two versions off) and with blur; it is never a wrong size."""
+    import cv2
+    import segno
+    from qrreader.corners import timing_size
+    ppm = 4
+    m = np.array([list(r) for r in segno.make_qr("timing", version=version, error="l").matrix], np.uint8)
+    n = m.shape[0]
+    img = (np.kron(1 - np.pad(m, 8), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+    if blur:
+        img = cv2.GaussianBlur(img, (0, 0), ppm * blur)
+    o = 8 * ppm
+    centres = np.array([[o + 3.5 * ppm, o + 3.5 * ppm], [o + (n - 3.5) * ppm, o + 3.5 * ppm],
+                        [o + 3.5 * ppm, o + (n - 3.5) * ppm]])
+    assert timing_size(img, centres, (ppm * err[0], ppm * err[1]), 0) == n
+    assert timing_size(255 - img, centres, (ppm * err[0], ppm * err[1]), 1) == n
+
+
+def test_timing_size_of_texture_is_none():
+    from qrreader.corners import timing_size
+    rng = np.random.default_rng(5)
+    img = np.kron((rng.random((120, 120)) < 0.5).astype(np.uint8) * 255, np.ones((4, 4), np.uint8))
+    centres = np.array([[40.0, 40.0], [400.0, 40.0], [40.0, 400.0]])
+    assert timing_size(img, centres, (4.0, 4.0), 0) is None
