@@ -29,6 +29,8 @@ ZBAR_PIXELS_PER_CODE = 500_000
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
+EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets (the budget
+EXEMPT_PIXELS = 2_000_000        # does not stop them; texture can fool the count now and then)
 # ZBar budget shares: the first pass may spend all of zbar_budget / ZBAR_PIXELS, each extra pass half of
 # it (false triplets of the first pass must not leave nothing for the pass that finds a code's own
 # finders: 5 codes of the BoofCV dev half), and the frame 1.5 times it in all
@@ -74,6 +76,7 @@ class Reader:
         self.requested_backend = backend
         self._backend = self._make_backend(backend, device)
         self._zbar = ZBar()
+        self._exempt = False
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_timing: dict = {}
         self.last_candidates: list = []
@@ -240,6 +243,10 @@ class Reader:
         """Try the renderings of a triplet's code, most likely first (measured on the zxing sets: the
         plain crop of the first quad reads ~95 % of what is read at all). ZBar reads mirrored codes
         by itself; its corner points then give the code's own corner order and whether it was mirrored."""
+        # a triplet whose timing patterns counted a valid size is not texture, which is what the ZBar
+        # budget is for: it gets its tries even when the budget is spent (on the BoofCV dev half all
+        # such triplets that failed cost 281 ZBar calls, 7.8 Mpx; the others 1,160 calls, 78 Mpx)
+        self._exempt = counted is not None and counted is not UNCOUNTED
         quad = locate(dark, fp, t)
         if scale != 1:
             quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
@@ -296,7 +303,9 @@ class Reader:
         calls, px, calls0, px0, codes0 = t.get("budget", (self.zbar_budget, ZBAR_PIXELS, 0, 0, 0))
         new = t["codes"] - codes0
         n = t["codes"]
-        if (t["zbar_calls"] - calls0 >= calls + ZBAR_CALLS_PER_CODE * new
+        exempt = (self._exempt and t.get("exempt_calls", 0) < EXEMPT_CALLS
+                  and t.get("exempt_px", 0) + crop.size <= EXEMPT_PIXELS)
+        if not exempt and (t["zbar_calls"] - calls0 >= calls + ZBAR_CALLS_PER_CODE * new
                 or t["zbar_px"] - px0 + crop.size > px + ZBAR_PIXELS_PER_CODE * new
                 or t["zbar_calls"] >= FRAME_SHARE * self.zbar_budget + ZBAR_CALLS_PER_CODE * n
                 or t["zbar_px"] + crop.size > FRAME_SHARE * ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * n):
@@ -304,18 +313,22 @@ class Reader:
             return None
         t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
+        t["exempt_calls"] = t.get("exempt_calls", 0) + int(self._exempt)
+        t["exempt_px"] = t.get("exempt_px", 0) + crop.size * int(self._exempt)
         return self._zbar.read(crop)
 
 
 def _leftover_module(fp, left) -> float:
     """Typical module size of the left-over finder patterns, for the window of the next pass: their
-    median weighted by hits. A code's lost finders are big, with many hits each; texture makes many
-    small ones that would pull a plain median down (a dark 4032x3024 photo: three finders of two codes
-    at 16 px among 15 texture patterns at 3-5 px asked for a window of 21, not ~99)."""
+    median weighted by the square of their hits. A code's lost finders are big, seen on 20-40 lines
+    each; texture makes many small ones of 4-5 hits that would pull a plain median down (a dark
+    4032x3024 photo: four finders of two codes at 16-17 px among 32 texture patterns at 2-6 px asked for a
+    window of 21, not ~99; weighted by hits alone the two sides came out even, and the grey conversion
+    decided between them)."""
     idx = np.asarray(left)
     m = fp.module[idx]
     o = np.argsort(m)
-    cw = np.cumsum(np.asarray(fp.strength, np.float64)[idx][o])
+    cw = np.cumsum(np.asarray(fp.strength, np.float64)[idx][o] ** 2)
     return float(m[o][np.searchsorted(cw, 0.5 * cw[-1])])
 
 
