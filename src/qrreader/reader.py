@@ -29,8 +29,8 @@ ZBAR_PIXELS_PER_CODE = 500_000
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
-EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets (the budget
-EXEMPT_PIXELS = 2_000_000        # does not stop them; texture can fool the count now and then)
+EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
+EXEMPT_PIXELS = 4_000_000        # budget (texture can fool the count now and then)
 # ZBar budget shares: the first pass may spend all of zbar_budget / ZBAR_PIXELS, each extra pass half of
 # it (false triplets of the first pass must not leave nothing for the pass that finds a code's own
 # finders: 5 codes of the BoofCV dev half), and the frame 1.5 times it in all
@@ -303,18 +303,20 @@ class Reader:
         calls, px, calls0, px0, codes0 = t.get("budget", (self.zbar_budget, ZBAR_PIXELS, 0, 0, 0))
         new = t["codes"] - codes0
         n = t["codes"]
-        exempt = (self._exempt and t.get("exempt_calls", 0) < EXEMPT_CALLS
-                  and t.get("exempt_px", 0) + crop.size <= EXEMPT_PIXELS)
-        if not exempt and (t["zbar_calls"] - calls0 >= calls + ZBAR_CALLS_PER_CODE * new
+        over = (t["zbar_calls"] - calls0 >= calls + ZBAR_CALLS_PER_CODE * new
                 or t["zbar_px"] - px0 + crop.size > px + ZBAR_PIXELS_PER_CODE * new
                 or t["zbar_calls"] >= FRAME_SHARE * self.zbar_budget + ZBAR_CALLS_PER_CODE * n
-                or t["zbar_px"] + crop.size > FRAME_SHARE * ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * n):
-            t["zbar_over"] = True      # spent: on textures ZBar can take 50 ms a crop
-            return None
+                or t["zbar_px"] + crop.size > FRAME_SHARE * ZBAR_PIXELS + ZBAR_PIXELS_PER_CODE * n)
+        if over:
+            # past the budget only a triplet with counted timing patterns, and only so far
+            if not (self._exempt and t.get("exempt_calls", 0) < EXEMPT_CALLS
+                    and t.get("exempt_px", 0) + crop.size <= EXEMPT_PIXELS):
+                t["zbar_over"] = True      # spent: on textures ZBar can take 50 ms a crop
+                return None
+            t["exempt_calls"] = t.get("exempt_calls", 0) + 1
+            t["exempt_px"] = t.get("exempt_px", 0) + crop.size
         t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
-        t["exempt_calls"] = t.get("exempt_calls", 0) + int(self._exempt)
-        t["exempt_px"] = t.get("exempt_px", 0) + crop.size * int(self._exempt)
         return self._zbar.read(crop)
 
 

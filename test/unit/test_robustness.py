@@ -353,16 +353,16 @@ def test_worst_case_frame_time_is_bounded(numpy_reader, name):
 
 
 def test_zbar_work_per_frame_is_bounded(numpy_reader, monkeypatch):
-    """Counted, not timed (ZBar is stubbed out: nothing decodes in this photo anyway): at most 8 Mpx of crops
-    (4 Mpx in the first pass, 2 in each extra one, 6 in all, and 2 for triplets whose timing patterns
-    counted a valid size)."""
+    """Counted, not timed (ZBar is stubbed out: nothing decodes in this photo anyway): at most 10 Mpx of
+    crops (4 Mpx in the first pass, 2 in each extra one, 6 in all, and 4 more for triplets whose timing
+    patterns counted a valid size)."""
     from qrreader import zbar
     from qrreader.cli import load_image
     pixels = []
     monkeypatch.setattr(zbar.ZBar, "_scan", lambda self, scanner, crop: pixels.append(crop.size) or [])
     img = 255 - load_image(ROOT / "test" / "data" / "falsepositives" / "falsepositives-2_01.webp")
     assert numpy_reader.decode(img) == []
-    assert sum(pixels) <= 8_000_000, f"{len(pixels)} ZBar calls, {sum(pixels) / 1e6:.1f} Mpx"
+    assert sum(pixels) <= 10_000_000, f"{len(pixels)} ZBar calls, {sum(pixels) / 1e6:.1f} Mpx"
 
 
 # ------------------------------------------------------------------ OpenCL failing mid-run
