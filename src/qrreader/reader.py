@@ -143,10 +143,11 @@ class Reader:
         left, want = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
         plan = []
         # more passes when finder patterns are left over that no code used (a code whose other finders
-        # this threshold lost): with half the offset C always; with a window fitted to them when two or
-        # more disagree with this one. (Measured on the BoofCV dev half: requiring two patterns for any
+        # this threshold lost): with half the offset C always; with a window fitted to them when theirs
+        # disagrees with this one, even for one pattern (a code's other two finders lost to a window
+        # twice too large: +1 on the BoofCV dev half). (Measured there: requiring two patterns for any
         # retry lost 7 of 542 codes; requiring a failed triplet too lost 14.)
-        if left >= 2 and want is not None and self.window is None:
+        if left >= 1 and want is not None and self.window is None:
             f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
             plan.append((f, check_odd(want // f), self.C))
         if left >= 1 and self.C >= 4:
