@@ -260,7 +260,7 @@ class Reader:
                             quad.alternatives)
         self.last_candidates.append(quad)
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
-        for how in ("crop", "grid", "binarized"):
+        for how in ("crop", "grid", "binarized", "plaingrid"):
             res = self._read_quad(grey, quad, how)
             if res is not None:
                 return _result(quad, res)
@@ -289,8 +289,8 @@ class Reader:
         if not np.all(np.isfinite(quad.corners)) or _area(quad.corners) < 49:
             return None
         try:
-            if how == "grid":
-                crop = render_grid(grey, quad.corners, quad.size, inverted=bool(quad.pol))
+            if how in ("grid", "plaingrid"):
+                crop = render_grid(grey, quad.corners, quad.size, inverted=bool(quad.pol), register=how == "grid")
             else:
                 crop = rectify(grey, quad.corners, quad.size, background=0 if quad.pol else 255)
                 if quad.pol:

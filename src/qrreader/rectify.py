@@ -34,17 +34,40 @@ def module_centres(corners: np.ndarray, size: int, mx: np.ndarray, my: np.ndarra
     return cv2.perspectiveTransform(pts, h).reshape(-1, 2)
 
 
-def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False) -> np.ndarray:
+def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False,
+                   register: bool = False) -> np.ndarray:
     """size x size bool array, True where a module is dark (light for an inverted code): grey sampled at
-    module centres through the homography, thresholded against the local mean of the samples."""
-    c = np.arange(size, dtype=np.float32)
+    module centres through the homography, thresholded against the local mean of the samples.
+
+    register: the grid shifted by up to a quarter module and scaled by up to 1.5 % first, and the variant
+    kept whose function patterns (finders, timing, alignment) come out most like the standard's. Corners
+    off by a third of a module put the samples on module edges: a lots-sheet code had 35 of 441 modules
+    wrong from corners 2.5 px (0.3 module) off its labelled ones, and read once registered."""
+    src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
+    h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
+    c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
-    pts = module_centres(corners, size, mx.ravel(), my.ravel()).reshape(size, size, 2)
-    vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    base = np.stack([mx, my], axis=-1).reshape(-1, 2)
+    variants = [(1.0, 0.0, 0.0)]
+    if register and 21 <= size <= 177 and (size - 17) % 4 == 0:
+        variants += [(sc, dx, dy) for sc in (1.0, 0.985, 1.015) for dx in (-0.25, 0.0, 0.25)
+                     for dy in (-0.25, 0.0, 0.25) if (sc, dx, dy) != (1.0, 0.0, 0.0)]
+        mask, fdark = function_patterns(size)
+    best, best_score = None, -1.0
     k = max(5, size // 4) | 1
-    mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
-    return vals > mean if inverted else vals < mean
+    for sc, dx, dy in variants:
+        p = (base - size / 2.0) * sc + size / 2.0 + np.array([dx, dy], np.float32)
+        pts = cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2)
+        vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+        mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
+        dark = vals > mean if inverted else vals < mean
+        if len(variants) == 1:
+            return dark
+        score = float(np.count_nonzero(dark[mask] == fdark[mask]))
+        if score > best_score:
+            best, best_score = dark, score
+    return best
 
 
 def alignment_positions(size: int) -> list[int]:
@@ -86,13 +109,13 @@ def function_patterns(size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_PER_MODULE,
-                quiet: int = QUIET, inverted: bool = False) -> np.ndarray:
+                quiet: int = QUIET, inverted: bool = False, register: bool = True) -> np.ndarray:
     """The module grid sampled (sample_modules) and rendered as a clean code: `size` x `size` modules of
     ppm px with a white quiet zone, the function patterns (finders, timing, alignment) drawn as the
     standard has them. ZBar then reads a perfect picture; a damaged, stained or unevenly lit code
     that confuses ZBar's own sampling of a crop, or its finder search, often reads this way (ZBar finds
     the code by its finder patterns first: a stain in one of them hides the whole code from it)."""
-    dark = sample_modules(grey, corners, size, inverted)
+    dark = sample_modules(grey, corners, size, inverted, register=register)
     if 21 <= size <= 177 and (size - 17) % 4 == 0:
         mask, fdark = function_patterns(size)
         dark = np.where(mask, fdark, dark)

@@ -181,3 +181,21 @@ def test_timing_size_of_texture_is_none():
     img = np.kron((rng.random((120, 120)) < 0.5).astype(np.uint8) * 255, np.ones((4, 4), np.uint8))
     centres = np.array([[40.0, 40.0], [400.0, 40.0], [40.0, 400.0]])
     assert timing_size(img, centres, (4.0, 4.0), 0) is None
+
+
+@pytest.mark.parametrize("shift", [0.3, 0.4])
+def test_registered_grid_recovers_corners_a_third_of_a_module_off(shift):
+    """Corners 0.3-0.4 module off put the module samples on module edges (over a hundred of 841 wrong on
+    a blurred v3 code); registered on the function patterns, the grid is right again and reads."""
+    import cv2
+    import segno
+    from qrreader.rectify import render_grid, sample_modules
+    from qrreader.zbar import ZBar
+    m = np.array([list(r) for r in segno.make_qr("registered grid", version=3, error="l").matrix], bool)
+    n, ppm, q = m.shape[0], 6, 4
+    img = cv2.GaussianBlur((np.kron(~np.pad(m, q), np.ones((ppm, ppm), bool)) * 255).astype(np.uint8), (0, 0), 2.0)
+    c = (np.array([[q, q], [q + n, q], [q + n, q + n], [q, q + n]], float) + shift) * ppm
+    assert (sample_modules(img, c, n) != m).sum() > 100
+    assert (sample_modules(img, c, n, register=True) != m).sum() <= 3
+    assert ZBar().read(render_grid(img, c, n, register=False)) is None
+    assert ZBar().read(render_grid(img, c, n))[0] == "registered grid"
