@@ -11,8 +11,8 @@ import numpy as np
 from . import scan as _scan
 from .corners import Quad, alignment_quad, locate, timing_size
 from .errors import BackendError
-from .finders import find_patterns
-from .grouping import find_triplets
+from .finders import FinderPatterns, find_patterns
+from .grouping import Triplet, find_triplets
 from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
 from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid
@@ -29,6 +29,7 @@ ZBAR_PIXELS_PER_CODE = 500_000
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
+PAIR_HYPOTHESES = 120            # per pass: third-finder hypotheses whose timing patterns are counted
 EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
 EXEMPT_PIXELS = 4_000_000        # budget (texture can fool the count now and then)
 # ZBar budget shares: the first pass may spend all of zbar_budget / ZBAR_PIXELS, each extra pass half of
@@ -218,6 +219,8 @@ class Reader:
             timing["codes"] = len(found)
             # the finders this code covers (not necessarily the triplet's: see _code_order)
             used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
+        if not timing.get("zbar_over"):
+            self._complete_pairs(grey, dark, fp, used, scale, found, timing, centres)
         t3 = time.perf_counter()
         timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
         timing["finders_ms"] += 1e3 * (t2 - t1)
@@ -232,6 +235,70 @@ class Reader:
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
             return len(left), None
         return len(left), want
+
+    def _complete_pairs(self, grey, dark, fp, used, scale, found, timing, centres):
+        """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
+        similar module, and the third where a code's geometry puts it (the pair adjacent, either one
+        the top-left corner, the code on either side; or the pair diagonal). A hypothesis is read only
+        when the timing patterns between the three count a size that agrees with the finders' spacing:
+        texture and neighbours' finders rarely have them. Adds to `found` and `used`."""
+        left = [i for i in range(len(fp)) if i not in used]
+        if len(left) < 2 or len(left) > 40:
+            return
+        h, w = grey.shape
+        tries = 0
+        for a in range(len(left)):
+            for b in range(a + 1, len(left)):
+                i, j = left[a], left[b]
+                if i in used or j in used or fp.pol[i] != fp.pol[j]:
+                    continue
+                P = np.array([fp.x[i], fp.y[i]], np.float64)
+                Q = np.array([fp.x[j], fp.y[j]], np.float64)
+                u = Q - P
+                mi, mj = float(fp.module[i]), float(fp.module[j])
+                if max(mi, mj) > 1.4 * min(mi, mj):
+                    continue
+                mm = 0.5 * (mi + mj)
+                d = float(np.hypot(*u))
+                if d < 13 * mm or d > 250 * mm:
+                    continue
+                r = np.array([-u[1], u[0]])
+                mid = 0.5 * (P + Q)
+                # (top-left, the other two) of each hypothesis; the adjacent side is d, the diagonal d
+                for tl, others, side in ((P, (Q, P + r), d), (P, (Q, P - r), d), (Q, (P, Q + r), d),
+                                         (Q, (P, Q - r), d), (mid + 0.5 * r, (P, Q), d / np.sqrt(2)),
+                                         (mid - 0.5 * r, (P, Q), d / np.sqrt(2))):
+                    pts = np.array([tl, others[0], others[1]]) * scale
+                    if pts.min() < 4 * mm * scale or np.any(pts[:, 0] > w - 4 * mm * scale) \
+                            or np.any(pts[:, 1] > h - 4 * mm * scale):
+                        continue
+                    if tries >= PAIR_HYPOTHESES:
+                        return
+                    tries += 1
+                    # the module along the hypothesis's code axis: undoes the stretch that a turned
+                    # pattern's row and column runs show
+                    ax = others[0] - tl
+                    ma = 0.5 * float(fp.module_along(i, ax) + fp.module_along(j, ax))
+                    n = timing_size(grey, pts, (ma * scale, ma * scale), int(fp.pol[i]))
+                    if n is None or abs(n - (side / ma + 7)) > max(4.0, 0.2 * n):
+                        continue
+                    code = self._read_hypothesis(grey, dark, fp, pts / scale, ma, int(fp.pol[i]), scale, n)
+                    if code is None or any(c.data == code.data and _inside(c.corners, code.center) for c in found):
+                        continue
+                    found.append(code)
+                    timing["codes"] = len(found)
+                    used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
+                    break
+
+    def _read_hypothesis(self, grey, dark, fp, pts, mm, pol, scale, n):
+        """_read_triplet on the two finders found and a third put where the hypothesis says."""
+        k = len(fp)
+        x = np.concatenate([fp.x, [pts[0, 0], pts[1, 0], pts[2, 0]]])
+        y = np.concatenate([fp.y, [pts[0, 1], pts[1, 1], pts[2, 1]]])
+        ext = FinderPatterns(x, y, np.concatenate([fp.module_x, [mm] * 3]), np.concatenate([fp.module_y, [mm] * 3]),
+                             np.concatenate([fp.pol, [pol] * 3]).astype(fp.pol.dtype),
+                             np.concatenate([fp.strength, [0] * 3]).astype(fp.strength.dtype))
+        return self._read_triplet(grey, dark, ext, Triplet(k, k + 1, k + 2, 0.0), scale, n)
 
     @staticmethod
     def _timing_size(grey, fp, t, scale):

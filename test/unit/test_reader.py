@@ -152,3 +152,22 @@ def test_shift_jis_payload_read_from_an_image(numpy_reader):
     img = render(s.encode("shift_jis"), scale=4, border=4)
     (c,) = numpy_reader.decode(img)
     assert c.data == s.encode("shift_jis") and c.text == s
+
+
+@pytest.mark.parametrize("lost", ["tl", "tr", "bl"])
+@pytest.mark.parametrize("angle", [0, 30])
+def test_a_code_with_one_finder_lost_is_read(numpy_reader, lost, angle):
+    """Glare or a stain over one finder: the two others and the timing patterns between them place the
+    third, and the grid rendering draws it."""
+    import cv2
+    import segno
+    m = np.array([list(r) for r in segno.make_qr("one finder lost", version=3, error="h").matrix], np.uint8)
+    n, ppm, q = m.shape[0], 5, 8
+    img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+    y0, x0 = {"tl": (q, q), "tr": (q, q + n - 7), "bl": (q + n - 7, q)}[lost]
+    img[y0 * ppm:(y0 + 7) * ppm, x0 * ppm:(x0 + 7) * ppm] = 205          # washed out
+    img = np.pad(img, 60, constant_values=255)
+    if angle:
+        rot = cv2.getRotationMatrix2D((img.shape[1] / 2, img.shape[0] / 2), angle, 1.0)
+        img = cv2.warpAffine(img, rot, img.shape[::-1], flags=cv2.INTER_LINEAR, borderValue=255)
+    assert [c.text for c in numpy_reader.decode(img)] == ["one finder lost"]
