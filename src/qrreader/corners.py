@@ -353,6 +353,7 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
     None unless both lines give the same valid size."""
     tl, tr, bl = (np.asarray(c, np.float64) for c in centres)
     sizes = []
+    offs = np.arange(2.4, 3.61, 0.2)
     for far, other, m_across in ((tr, bl, module[0]), (bl, tr, module[1])):
         d = far - tl
         length = float(np.hypot(*d))
@@ -362,24 +363,29 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
             return None
         # from 2.5 modules past one centre to 2.5 before the other: both ends in the finders' dark rings
         trim = 2.5 * m_across / length
-        steps = int(np.ceil(length * 2))            # two samples per pixel
+        spm = max(3.0, 2.0 * m_across)              # samples per module: two per pixel
+        steps = int(np.ceil(length / m_across * spm))
         s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
-        k = max(3, int(round(8 * m_across)) | 1)    # ~4 modules of samples: the pattern's mid-grey
-        counts = []
-        for off in np.arange(2.4, 3.61, 0.2):
-            pts = tl[None, :] + s[:, None] * d[None, :] + off * m_across * across[None, :]
-            if pts.min() < 0 or pts[:, 0].max() > grey.shape[1] - 1 or pts[:, 1].max() > grey.shape[0] - 1:
-                return None
-            v = cv2.remap(grey, pts[:, 0].astype(np.float32).reshape(-1, 1),
-                          pts[:, 1].astype(np.float32).reshape(-1, 1), cv2.INTER_LINEAR).ravel().astype(np.float64)
-            if pol:
-                v = 255.0 - v
-            mean = np.convolve(np.pad(v, k // 2, mode="edge"), np.ones(k) / k, mode="valid")
-            light = (v > mean).astype(np.int8)
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], light, [0]])))
-            runs = edges[1::2] - edges[0::2]
-            inner = (edges[0::2] > 0) & (edges[1::2] < len(v))     # not touching the ends
-            counts.append(int(np.sum((runs >= max(1.0, 2 * m_across / 3)) & inner)))
+        # all offsets at once: (offsets, steps) points
+        pts = (tl[None, None, :] + s[None, :, None] * d[None, None, :]
+               + (offs * m_across)[:, None, None] * across[None, None, :])
+        if pts.min() < 0 or pts[..., 0].max() > grey.shape[1] - 1 or pts[..., 1].max() > grey.shape[0] - 1:
+            return None
+        pts = pts.astype(np.float32)
+        v = cv2.remap(grey, pts[..., 0], pts[..., 1], cv2.INTER_LINEAR).astype(np.float32)
+        if pol:
+            v = 255.0 - v
+        # light where above the profile's mean over ~4 modules (an alternating pattern's mid-grey)
+        k = max(3, int(round(4 * spm)) | 1)
+        mean = cv2.blur(v, (k, 1), borderType=cv2.BORDER_REPLICATE)
+        light = (v > mean).astype(np.int8)
+        z = np.zeros((len(offs), 1), np.int8)
+        e = np.diff(np.concatenate([z, light, z], axis=1), axis=1)
+        # light runs of at least a third of a module, not touching the ends
+        rs, cs = np.nonzero(e == 1)                 # row-major: each row's starts, then its ends,
+        re_, ce = np.nonzero(e == -1)               # pair up in order
+        good = (ce - cs >= spm / 3.0) & (cs > 0) & (ce < steps)
+        counts = np.bincount(rs[good], minlength=len(offs)).tolist()
         c = max(counts)
         j = counts.index(c)
         if not ((j > 0 and counts[j - 1] == c) or (j + 1 < len(counts) and counts[j + 1] == c)):
