@@ -29,6 +29,10 @@ ZBAR_PIXELS_PER_CODE = 500_000
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
+ROI_MODULES = 60                 # extra passes: this many modules around each left-over pattern,
+ROI_MIN = 96                     # at least this many px,
+ROI_STEP = 64                    # ROI corners on this grid,
+ROI_MAX_FRACTION = 0.5           # and the whole frame when the ROI would be more than this of it
 PAIR_HYPOTHESES = 120            # per pass: third-finder hypotheses whose timing patterns are counted
 EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
 EXEMPT_PIXELS = 4_000_000        # budget (texture can fool the count now and then)
@@ -141,7 +145,10 @@ class Reader:
         grey = stretch_contrast(grey)
         h, w = grey.shape
         window = self.window or auto_window(h, w)
-        left, want = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
+        left, want, spots = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
+        # the extra passes at full resolution look only around the left-over patterns when they are
+        # few: a code whose other finders were lost lies within its size of the one found
+        roi = _roi(spots, h, w)
         plan = []
         # more passes when finder patterns are left over that no code used (a code whose other finders
         # this threshold lost): with half the offset C always; with a window fitted to them when theirs
@@ -154,7 +161,7 @@ class Reader:
         if left >= 1 and self.C >= 4:
             plan.append((1, window, self.C // 2))
         for scale, win, c in plan[:2]:
-            self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE)
+            self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE, roi=roi if scale == 1 else None)
         if not found and self.window is None and min(h, w) >= 800:
             # about 600 px on the short side (a quarter of the pixels or fewer: cheap); a window of a
             # sixth of it holds the finder centre of a code that fills the frame, and the averaging
@@ -164,7 +171,7 @@ class Reader:
         self.last_timing = timing
         return found
 
-    def _pass(self, grey, scale, window, c, found, timing, share):
+    def _pass(self, grey, scale, window, c, found, timing, share, roi=None):
         """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
         Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
         None): the finder's 3-module centre must fit in the window; small blurred modules want a small one."""
@@ -177,9 +184,18 @@ class Reader:
         timing["zbar_over"] = False
         timing["budget"] = (share * self.zbar_budget, share * ZBAR_PIXELS,
                             timing["zbar_calls"], timing["zbar_px"], len(found))
-        dark, rows, cols = self._threshold_scan(small, window, c)
+        if roi is None:
+            dark, rows, cols = self._threshold_scan(small, window, c)
+        else:
+            x0, y0, x1, y1 = roi
+            part, rows, cols = self._threshold_scan(small[y0:y1, x0:x1], window, c)
+            dark = np.zeros(small.shape, np.uint8)      # light outside: the later stages see the frame
+            dark[y0:y1, x0:x1] = part
         t1 = time.perf_counter()
         fp = find_patterns(rows, cols)
+        if roi is not None:
+            fp.x = fp.x + roi[0]
+            fp.y = fp.y + roi[1]
         if found and len(fp):
             # patterns inside codes already read (an earlier pass) can only make the same codes again
             c = np.stack([fp.x, fp.y], axis=1) * scale
@@ -229,12 +245,13 @@ class Reader:
         timing.setdefault("triplets", len(triplets))
         left = [i for i in range(len(fp)) if i not in used]
         if not left or len(left) > 40:
-            return 0, None   # nothing left over, or a texture's worth: no more passes
+            return 0, None, []   # nothing left over, or a texture's worth: no more passes
+        spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale) for i in left]
         want = int(round(6 * _leftover_module(fp, left) * scale)) | 1
         want = max(want, 15)
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
-            return len(left), None
-        return len(left), want
+            return len(left), None, spots
+        return len(left), want, spots
 
     def _complete_pairs(self, grey, dark, fp, used, scale, found, timing, centres):
         """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
@@ -386,6 +403,25 @@ class Reader:
         t["zbar_calls"] += 1
         t["zbar_px"] += crop.size
         return self._zbar.read(crop)
+
+
+def _roi(spots, h: int, w: int):
+    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module) out to ROI_MODULES modules,
+    in steps of ROI_STEP px (the OpenCL backend keeps buffers per frame size), or None for the whole
+    frame when that would cover more than ROI_MAX_FRACTION of it."""
+    if not spots:
+        return None
+    a = np.array(spots, np.float64)
+    r = np.maximum(ROI_MODULES * a[:, 2], ROI_MIN)
+    x0, y0 = np.min(a[:, 0] - r), np.min(a[:, 1] - r)
+    x1, y1 = np.max(a[:, 0] + r), np.max(a[:, 1] + r)
+    x0 = max(0, int(x0) // ROI_STEP * ROI_STEP)
+    y0 = max(0, int(y0) // ROI_STEP * ROI_STEP)
+    x1 = min(w, -(-int(np.ceil(x1)) // ROI_STEP) * ROI_STEP)
+    y1 = min(h, -(-int(np.ceil(y1)) // ROI_STEP) * ROI_STEP)
+    if (x1 - x0) * (y1 - y0) > ROI_MAX_FRACTION * h * w or x1 - x0 < 16 or y1 - y0 < 16:
+        return None
+    return x0, y0, x1, y1
 
 
 def _leftover_module(fp, left) -> float:
