@@ -208,14 +208,18 @@ class Reader:
         triplets = find_triplets(fp, self.max_candidates, dark)
         t2 = time.perf_counter()
         used: set = set()
-        # triplets whose timing patterns count a valid size first (of the best TIMING_RANK): a code's own
-        # finders have them between them, a texture's or a neighbour's rarely; the ZBar budget and the
-        # failure limit then go to them before the others (high_version photos: a v40 code's right
-        # triplet ranked 9th, behind 8 false ones that spent the budget)
+        # after the first failure, the triplets whose timing patterns count a valid size first (of the
+        # best TIMING_RANK): a code's own finders have them between them, a texture's or a neighbour's
+        # rarely; the ZBar budget and the failure limit then go to them before the others (high_version
+        # photos: a v40 code's right triplet ranked 9th, behind 8 false ones that spent the budget).
+        # Not before: a frame whose triplets all read needs no count (5 codes at 1080p: 14 ms saved).
         head = min(len(triplets), TIMING_RANK)
-        sizes = [self._timing_size(grey, fp, t, scale) for t in triplets[:head]]
-        order = sorted(range(head), key=lambda k: sizes[k] is None) + list(range(head, len(triplets)))
-        for k in order:
+        sizes = [UNCOUNTED] * head
+        order = list(range(len(triplets)))
+        pos = 0
+        while pos < len(order):
+            k = order[pos]
+            pos += 1
             t = triplets[k]
             if timing.get("zbar_over"):
                 break
@@ -228,6 +232,12 @@ class Reader:
             if code is None:
                 failures += 1
                 timing["failures"] += 1
+                if failures == 1:
+                    rest = [j for j in order[pos:] if j < head]
+                    for j in rest:
+                        sizes[j] = self._timing_size(grey, fp, triplets[j], scale)
+                    order = order[:pos] + sorted(rest, key=lambda j: sizes[j] is None) + \
+                        [j for j in order[pos:] if j >= head]
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                 continue
@@ -339,6 +349,7 @@ class Reader:
         if quad.size >= SIZE_FROM_TIMING:
             # the finder spacing over their module gives the size; the timing patterns count it
             n = self._timing_size(grey, fp, t, scale) if counted is UNCOUNTED else counted
+            self._exempt = n is not None
             if n is not None and n != quad.size:
                 quad = Quad(quad.corners, n, quad.module * quad.size / n, quad.pol, quad.finders,
                             quad.alternatives)
