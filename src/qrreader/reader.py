@@ -26,6 +26,7 @@ BACKENDS = ("auto", "opencl", "numpy")
 ZBAR_CALLS_PER_CODE = 6
 ZBAR_PIXELS = 4_000_000          # and crop pixels per frame: a noisy 390x390 crop takes ZBar ~0.1 s
 ZBAR_PIXELS_PER_CODE = 500_000
+UPSAMPLE_MAX_PIXELS = 1_000_000  # frames up to this size get a pass at twice their size (4 Mpx at most)
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
@@ -132,7 +133,8 @@ class Reader:
     def _decode(self, grey: np.ndarray) -> list[QRCode]:
         """Up to four passes: the frame with the automatic (or given) window and C. When finder patterns
         are left over that no code used: again with a window fitted to them if theirs does not suit, and
-        with half the threshold offset (faint codes). When still nothing was read in a large frame: the
+        with half the threshold offset (faint codes), around the left-overs only when they are few; in a
+        frame of up to 1 Mpx also at twice the size. When still nothing was read in a larger frame: the
         frame scaled down (modules too large for any window, and blur and print texture, shrink with it;
         measured on the BoofCV dev half: +7 codes, close and monitor photos, over running it only when no
         other pass was planned)."""
@@ -160,9 +162,14 @@ class Reader:
             plan.append((f, check_odd(want // f), self.C))
         if left >= 1 and self.C >= 4:
             plan.append((1, window, self.C // 2))
-        for scale, win, c in plan[:2]:
+        small = h * w <= UPSAMPLE_MAX_PIXELS
+        if left >= 1 and small and self.window is None:
+            # a small frame's codes have small modules: runs of 2-4 px hold the 1:1:3:1:1 ratio only
+            # roughly; interpolated to twice the size their widths come out to half a pixel
+            plan.append((0.5, check_odd(2 * (want or window)), self.C))
+        for scale, win, c in plan[:3 if small else 2]:
             self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE, roi=roi if scale == 1 else None)
-        if not found and self.window is None and min(h, w) >= 800:
+        if not found and self.window is None and min(h, w) >= 800 and not small:
             # about 600 px on the short side (a quarter of the pixels or fewer: cheap); a window of a
             # sixth of it holds the finder centre of a code that fills the frame, and the averaging
             # removes blur, noise and print texture
@@ -175,8 +182,14 @@ class Reader:
         """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
         Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
         None): the finder's 3-module centre must fit in the window; small blurred modules want a small one."""
-        small = grey if scale == 1 else cv2.resize(grey, (grey.shape[1] // scale, grey.shape[0] // scale),
-                                                   interpolation=cv2.INTER_AREA)
+        if scale == 1:
+            small = grey
+        elif scale < 1:
+            small = cv2.resize(grey, (round(grey.shape[1] / scale), round(grey.shape[0] / scale)),
+                               interpolation=cv2.INTER_CUBIC)
+        else:
+            small = cv2.resize(grey, (grey.shape[1] // scale, grey.shape[0] // scale),
+                               interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
         timing["passes"] += 1
         # each pass its own ZBar budget: false triplets of one pass (texture, a neighbour's finders)
