@@ -39,35 +39,75 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     """size x size bool array, True where a module is dark (light for an inverted code): grey sampled at
     module centres through the homography, thresholded against the local mean of the samples.
 
-    register: the grid shifted by up to a quarter module and scaled by up to 1.5 % first, and the variant
-    kept whose function patterns (finders, timing, alignment) come out most like the standard's. Corners
-    off by a third of a module put the samples on module edges: a lots-sheet code had 35 of 441 modules
-    wrong from corners 2.5 px (0.3 module) off its labelled ones, and read once registered."""
-    src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
-    h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
+    register: the variant of the grid kept whose function patterns (finders, timing, alignment) come out
+    most like the standard's. For version 2 and up the fourth corner first, moved by up to two modules
+    (it is the one estimated, not measured: a shadowed code's was 2 modules off and read once moved),
+    then the whole grid shifted by up to a quarter module and scaled by up to 1.5 % (corners a third of
+    a module off put the samples on module edges: a lots-sheet code had 35 of 441 modules wrong from
+    corners 2.5 px off its labelled ones, and read once registered)."""
     c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
     base = np.stack([mx, my], axis=-1).reshape(-1, 2)
-    variants = [(1.0, 0.0, 0.0)]
-    if register and 21 <= size <= 177 and (size - 17) % 4 == 0:
-        variants += [(sc, dx, dy) for sc in (1.0, 0.985, 1.015) for dx in (-0.25, 0.0, 0.25)
-                     for dy in (-0.25, 0.0, 0.25) if (sc, dx, dy) != (1.0, 0.0, 0.0)]
-        mask, fdark = function_patterns(size)
-    best, best_score = None, -1.0
     k = max(5, size // 4) | 1
-    for sc, dx, dy in variants:
-        p = (base - size / 2.0) * sc + size / 2.0 + np.array([dx, dy], np.float32)
+    src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
+
+    def sample(h, p=base):
         pts = cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2)
         vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
         mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
-        dark = vals > mean if inverted else vals < mean
-        if len(variants) == 1:
-            return dark
-        score = float(np.count_nonzero(dark[mask] == fdark[mask]))
-        if score > best_score:
-            best, best_score = dark, score
-    return best
+        return vals > mean if inverted else vals < mean
+
+    h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
+    if not (register and 21 <= size <= 177 and (size - 17) % 4 == 0):
+        return sample(h)
+    mask, fdark = function_patterns(size)
+    state = {"corners": np.asarray(corners, np.float64), "dark": sample(h)}
+    state["score"] = int(np.count_nonzero(state["dark"][mask] == fdark[mask]))
+
+    def consider(cc):
+        d = sample(cv2.getPerspectiveTransform(src, cc.astype(np.float32)))
+        sv = int(np.count_nonzero(d[mask] == fdark[mask]))
+        if sv > state["score"]:
+            state.update(corners=cc, dark=d, score=sv)
+
+    def shift_scale():
+        c0 = state["corners"]
+        h0 = cv2.getPerspectiveTransform(src, c0.astype(np.float32))
+        for sc in (1.0, 0.985, 1.015):
+            for dx in (-0.25, 0.0, 0.25):
+                for dy in (-0.25, 0.0, 0.25):
+                    if (sc, dx, dy) != (1.0, 0.0, 0.0):
+                        sv = (src - size / 2.0) * sc + size / 2.0 + np.array([dx, dy], np.float32)
+                        consider(cv2.perspectiveTransform(sv.reshape(-1, 1, 2), h0).reshape(4, 2).astype(np.float64))
+
+    def fourth():
+        for steps in ((-2, -1, 0, 1, 2), (-0.5, 0, 0.5)):
+            c0 = state["corners"]
+            ex = (c0[2] - c0[3]) / size       # one module along the bottom edge
+            ey = (c0[2] - c0[1]) / size       # and along the right edge
+            for a in steps:
+                for b in steps:
+                    if a or b:
+                        cc = c0.copy()
+                        cc[2] = c0[2] + a * ex + b * ey
+                        consider(cc)
+
+    if size < 25 or size > 101:
+        shift_scale()
+        return state["dark"]
+    # greedy in either order (each can mislead the other), the better of the two
+    start = dict(state)
+    fourth()
+    shift_scale()
+    first = dict(state)
+    state.update(start)
+    shift_scale()
+    fourth()
+    shift_scale()
+    if first["score"] > state["score"]:
+        state.update(first)
+    return state["dark"]
 
 
 def alignment_positions(size: int) -> list[int]:

@@ -199,3 +199,21 @@ def test_registered_grid_recovers_corners_a_third_of_a_module_off(shift):
     assert (sample_modules(img, c, n, register=True) != m).sum() <= 3
     assert ZBar().read(render_grid(img, c, n, register=False)) is None
     assert ZBar().read(render_grid(img, c, n))[0] == "registered grid"
+
+
+def test_registered_grid_moves_a_fourth_corner_two_modules_off():
+    """The fourth corner is estimated, not measured: two modules off, the grid is wrong near it; the
+    registration moves it back by the alignment and timing patterns, and the rendering reads."""
+    import cv2
+    import segno
+    from qrreader.rectify import render_grid, sample_modules
+    from qrreader.zbar import ZBar
+    m = np.array([list(r) for r in segno.make_qr("fourth corner", version=4, error="l").matrix], bool)
+    n, ppm, q = m.shape[0], 6, 4
+    img = cv2.GaussianBlur((np.kron(~np.pad(m, q), np.ones((ppm, ppm), bool)) * 255).astype(np.uint8), (0, 0), 1.5)
+    c = np.array([[q, q], [q + n, q], [q + n, q + n], [q, q + n]], float) * ppm
+    c[2] += np.array([2.0, 1.5]) * ppm
+    assert (sample_modules(img, c, n) != m).sum() > 60
+    assert (sample_modules(img, c, n, register=True) != m).sum() <= 10    # error correction does the rest
+    assert ZBar().read(render_grid(img, c, n, register=False)) is None
+    assert ZBar().read(render_grid(img, c, n))[0] == "fourth corner"
