@@ -2,7 +2,8 @@
 images qrreader reads in well under 150 ms, every fourth), scored with the harness's BoofCV rule.
 
 The photos are not in the repository (../shared/data, or $QRREADER_SHARED_DATA); without them the test
-is skipped. FOUND_AT_LEAST is what this sample read when the test was written, minus two for slack."""
+is skipped. FOUND_AT_LEAST is what this sample reads (57 since 9fca989; 54 when the test was written),
+minus two for slack."""
 import json
 import os
 import sys
@@ -18,7 +19,7 @@ from scoring import Report, Truth, score_image  # noqa: E402
 
 DATA = Path(os.environ.get("QRREADER_SHARED_DATA", ROOT.parent / "shared" / "data")) / "boofcv_qr_v3_dev"
 FILES = (Path(__file__).parent / "quality_sample.txt").read_text().split()
-CODES, FOUND_AT_LEAST = 64, 54 - 2
+CODES, FOUND_AT_LEAST = 64, 57 - 2
 
 
 @pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
@@ -42,14 +43,17 @@ def test_boofcv_sample_rate_does_not_fall(numpy_reader):
 
 # Photos read only since the reader's pass plan changed (a ZBar budget per pass, the fitted window from
 # the hit-weighted module of the left-over finders, the scaled-down pass whenever a large frame has no
-# code yet) and since the grid rendering draws the function patterns: 9 codes, each a case of its own.
+# code yet), since the grid rendering draws the function patterns and is registered on them, since the
+# timing patterns are counted, and since a lost finder is put back from the other two: 18 codes.
 RECENT = {"detection/brightness/image007.jpg": 3, "detection/brightness/image009.jpg": 3,
           "detection/close/image005.jpg": 1, "detection/monitor/image007.jpg": 1,
-          "detection/glare/image013.jpg": 1}
+          "detection/glare/image013.jpg": 1, "detection/shadows/image013.jpg": 1,
+          "detection/high_version/image004.jpg": 1, "detection/brightness/image027.jpg": 3,
+          "detection/bright_spots/image023.jpg": 3, "detection/pathological/image017.png": 1}
 
 
 @pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
-def test_photos_read_since_the_pass_plan_change(numpy_reader):
+def test_photos_read_since_the_detector_changes(numpy_reader):
     import csv
 
     from qrreader.cli import load_image
