@@ -395,3 +395,31 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
     if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
         return None
     return n
+
+
+def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0):
+    """Where a finder pattern (module m px, turned by angle) best matches the grey image within `radius`
+    modules of `at` (normalised cross-correlation over its 7x7 modules and a 1-module margin), or None
+    when nothing there looks like one (score < 0.5). For a finder placed by geometry, whose real place
+    perspective moves by a few modules."""
+    k = max(int(round(m * 4)), 1)
+    cells = np.full((9, 9), 255, np.uint8)
+    cells[1:8, 1:8] = 0
+    cells[2:7, 2:7] = 255
+    cells[3:6, 3:6] = 0
+    big = cv2.resize(cells, (9 * k, 9 * k), interpolation=cv2.INTER_NEAREST)
+    rot = cv2.getRotationMatrix2D((9 * k / 2, 9 * k / 2), -np.degrees(angle), 1.0)
+    big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
+    side = max(int(round(9 * m)), 9)
+    tmpl = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
+    if pol:
+        tmpl = 255 - tmpl
+    r = int(np.ceil(radius * m + side / 2))
+    x0, y0 = int(at[0]) - r, int(at[1]) - r
+    if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0] or 2 * r < side:
+        return None
+    res = cv2.matchTemplate(grey[y0:y0 + 2 * r, x0:x0 + 2 * r], tmpl, cv2.TM_CCOEFF_NORMED)
+    _, best, _, loc = cv2.minMaxLoc(res)
+    if best < 0.5:
+        return None
+    return np.array([x0 + loc[0] + side / 2.0, y0 + loc[1] + side / 2.0])

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from . import scan as _scan
-from .corners import Quad, alignment_quad, locate, timing_size
+from .corners import Quad, alignment_quad, finder_near, locate, timing_size
 from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .grouping import Triplet, find_triplets
@@ -147,7 +147,7 @@ class Reader:
         grey = stretch_contrast(grey)
         h, w = grey.shape
         window = self.window or auto_window(h, w)
-        left, want, spots = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
+        left, want, spots, fit = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
         # the extra passes at full resolution look only around the left-over patterns when they are
         # few: a code whose other finders were lost lies within its size of the one found
         roi = _roi(spots, h, w)
@@ -166,7 +166,7 @@ class Reader:
         if left >= 1 and small and self.window is None:
             # a small frame's codes have small modules: runs of 2-4 px hold the 1:1:3:1:1 ratio only
             # roughly; interpolated to twice the size their widths come out to half a pixel
-            plan.append((0.5, check_odd(2 * (want or window)), self.C))
+            plan.append((0.5, check_odd(2 * (fit or window)), self.C))
         for scale, win, c in plan[:3 if small else 2]:
             self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE, roi=roi if scale == 1 else None)
         if not found and self.window is None and min(h, w) >= 800 and not small:
@@ -268,13 +268,13 @@ class Reader:
         timing.setdefault("triplets", len(triplets))
         left = [i for i in range(len(fp)) if i not in used]
         if not left or len(left) > 40:
-            return 0, None, []   # nothing left over, or a texture's worth: no more passes
+            return 0, None, [], None   # nothing left over, or a texture's worth: no more passes
         spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale) for i in left]
         want = int(round(6 * _leftover_module(fp, left) * scale)) | 1
         want = max(want, 15)
         if 0.6 * window * scale <= want <= 1.6 * window * scale:
-            return len(left), None, spots
-        return len(left), want, spots
+            return len(left), None, spots, want
+        return len(left), want, spots, want
 
     def _complete_pairs(self, grey, dark, fp, used, scale, found, timing, centres):
         """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
@@ -305,9 +305,9 @@ class Reader:
                 r = np.array([-u[1], u[0]])
                 mid = 0.5 * (P + Q)
                 # (top-left, the other two) of each hypothesis; the adjacent side is d, the diagonal d
-                for tl, others, side in ((P, (Q, P + r), d), (P, (Q, P - r), d), (Q, (P, Q + r), d),
-                                         (Q, (P, Q - r), d), (mid + 0.5 * r, (P, Q), d / np.sqrt(2)),
-                                         (mid - 0.5 * r, (P, Q), d / np.sqrt(2))):
+                for tl, others, side, new in ((P, (Q, P + r), d, 2), (P, (Q, P - r), d, 2), (Q, (P, Q + r), d, 2),
+                                              (Q, (P, Q - r), d, 2), (mid + 0.5 * r, (P, Q), d / np.sqrt(2), 0),
+                                              (mid - 0.5 * r, (P, Q), d / np.sqrt(2), 0)):
                     pts = np.array([tl, others[0], others[1]]) * scale
                     if pts.min() < 4 * mm * scale or np.any(pts[:, 0] > w - 4 * mm * scale) \
                             or np.any(pts[:, 1] > h - 4 * mm * scale):
@@ -319,10 +319,22 @@ class Reader:
                     # pattern's row and column runs show
                     ax = others[0] - tl
                     ma = 0.5 * float(fp.module_along(i, ax) + fp.module_along(j, ax))
-                    n = timing_size(grey, pts, (ma * scale, ma * scale), int(fp.pol[i]))
-                    if n is None or abs(n - (side / ma + 7)) > max(4.0, 0.2 * n):
-                        continue
-                    code = self._read_hypothesis(grey, dark, fp, pts / scale, ma, int(fp.pol[i]), scale, n)
+                    # perspective moves the third finder a few modules from where square geometry puts
+                    # it: its pattern, if still there, nearby, as a second guess
+                    guesses = [pts]
+                    near = finder_near(grey, pts[new], ma * scale, float(np.arctan2(ax[1], ax[0])), int(fp.pol[i]))
+                    if near is not None and np.hypot(*(near - pts[new])) > ma * scale:
+                        moved = pts.copy()
+                        moved[new] = near
+                        guesses.append(moved)
+                    code = None
+                    for g in guesses:
+                        n = timing_size(grey, g, (ma * scale, ma * scale), int(fp.pol[i]))
+                        if n is None or abs(n - (side / ma + 7)) > max(4.0, 0.2 * n):
+                            continue
+                        code = self._read_hypothesis(grey, dark, fp, g / scale, ma, int(fp.pol[i]), scale, n)
+                        if code is not None:
+                            break
                     if code is None or any(c.data == code.data and _inside(c.corners, code.center) for c in found):
                         continue
                     found.append(code)

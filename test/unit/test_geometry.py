@@ -217,3 +217,15 @@ def test_registered_grid_moves_a_fourth_corner_two_modules_off():
     assert (sample_modules(img, c, n, register=True) != m).sum() <= 10    # error correction does the rest
     assert ZBar().read(render_grid(img, c, n, register=False)) is None
     assert ZBar().read(render_grid(img, c, n))[0] == "fourth corner"
+
+
+def test_finder_near_finds_a_finder_three_modules_from_the_guess():
+    import segno
+    from qrreader.corners import finder_near
+    m = np.array([list(r) for r in segno.make_qr("finder near", version=2, error="l").matrix], np.uint8)
+    ppm, q = 4, 8
+    img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+    true = np.array([q + 3.5, q + 3.5]) * ppm                  # the top-left finder's centre
+    got = finder_near(img, true + np.array([3.0, -2.0]) * ppm, ppm, 0.0, 0)
+    assert got is not None and np.hypot(*(got - true)) < 0.5 * ppm
+    assert finder_near(np.full((200, 200), 128, np.uint8), np.array([100.0, 100.0]), ppm, 0.0, 0) is None
