@@ -44,12 +44,13 @@ def test_boofcv_sample_rate_does_not_fall(numpy_reader):
 # Photos read only since the reader's pass plan changed (a ZBar budget per pass, the fitted window from
 # the hit-weighted module of the left-over finders, the scaled-down pass whenever a large frame has no
 # code yet), since the grid rendering draws the function patterns and is registered on them, since the
-# timing patterns are counted, and since a lost finder is put back from the other two: 18 codes.
+# timing patterns are counted, and since a lost finder is put back from the other two: 22 codes.
 RECENT = {"detection/brightness/image007.jpg": 3, "detection/brightness/image009.jpg": 3,
           "detection/close/image005.jpg": 1, "detection/monitor/image007.jpg": 1,
           "detection/glare/image013.jpg": 1, "detection/shadows/image013.jpg": 1,
           "detection/high_version/image004.jpg": 1, "detection/brightness/image027.jpg": 3,
-          "detection/bright_spots/image023.jpg": 3, "detection/pathological/image017.png": 1}
+          "detection/bright_spots/image023.jpg": 3, "detection/pathological/image017.png": 1,
+          "detection/nominal/image001.jpg": 2, "detection/nominal/image003.jpg": 2}
 
 
 @pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
