@@ -321,14 +321,15 @@ class Reader:
                     ma = 0.5 * float(fp.module_along(i, ax) + fp.module_along(j, ax))
                     # perspective moves the third finder a few modules from where square geometry puts
                     # it: its pattern, if still there, nearby, as a second guess
-                    guesses = [pts]
-                    near = finder_near(grey, pts[new], ma * scale, float(np.arctan2(ax[1], ax[0])), int(fp.pol[i]))
-                    if near is not None and np.hypot(*(near - pts[new])) > ma * scale:
-                        moved = pts.copy()
-                        moved[new] = near
-                        guesses.append(moved)
                     code = None
-                    for g in guesses:
+                    for g in (pts, None):
+                        if g is None:       # looked for only when the first guess does not read
+                            near = finder_near(grey, pts[new], ma * scale, float(np.arctan2(ax[1], ax[0])),
+                                               int(fp.pol[i]))
+                            if near is None or np.hypot(*(near - pts[new])) <= ma * scale:
+                                break
+                            g = pts.copy()
+                            g[new] = near
                         n = timing_size(grey, g, (ma * scale, ma * scale), int(fp.pol[i]))
                         if n is None or abs(n - (side / ma + 7)) > max(4.0, 0.2 * n):
                             continue
