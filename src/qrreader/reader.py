@@ -26,13 +26,15 @@ BACKENDS = ("auto", "opencl", "numpy")
 ZBAR_CALLS_PER_CODE = 6
 ZBAR_PIXELS = 4_000_000          # and crop pixels per frame: a noisy 390x390 crop takes ZBar ~0.1 s
 ZBAR_PIXELS_PER_CODE = 500_000
-UPSAMPLE_MAX_PIXELS = 1_000_000  # frames up to this size get a pass at twice their size (4 Mpx at most)
+UPSAMPLE_MAX_PIXELS = 250_000    # frames up to this size get a pass at twice their size: thumbnails and
+                                 # small crops (BoofCV's 550x308 photos, +2 codes). Not VGA: that pass's
+                                 # transient arrays raised the node's resident size 177 -> 240-260 MiB
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
 ROI_MODULES = 60                 # extra passes: this many modules around each left-over pattern,
 ROI_MIN = 96                     # at least this many px,
-ROI_STEP = 64                    # ROI corners on this grid,
+ROI_MIN_SIDE = 128               # sides powers of two from this,
 ROI_MAX_FRACTION = 0.5           # and the whole frame when the ROI would be more than this of it
 PAIR_HYPOTHESES = 120            # per pass: third-finder hypotheses whose timing patterns are counted
 EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
@@ -134,7 +136,7 @@ class Reader:
         """Up to four passes: the frame with the automatic (or given) window and C. When finder patterns
         are left over that no code used: again with a window fitted to them if theirs does not suit, and
         with half the threshold offset (faint codes), around the left-overs only when they are few; in a
-        frame of up to 1 Mpx also at twice the size. When still nothing was read in a larger frame: the
+        frame of up to 0.25 Mpx also at twice the size. When still nothing was read in a larger frame: the
         frame scaled down (modules too large for any window, and blur and print texture, shrink with it;
         measured on the BoofCV dev half: +7 codes, close and monitor photos, over running it only when no
         other pass was planned)."""
@@ -443,20 +445,29 @@ class Reader:
 
 
 def _roi(spots, h: int, w: int):
-    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module) out to ROI_MODULES modules,
-    in steps of ROI_STEP px (the OpenCL backend keeps buffers per frame size), or None for the whole
-    frame when that would cover more than ROI_MAX_FRACTION of it."""
+    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module) out to ROI_MODULES modules, or
+    None for the whole frame when that would cover more than ROI_MAX_FRACTION of it. Its sides are powers
+    of two (at least ROI_MIN_SIDE) or the frame's, moved inside the frame rather than cut: the OpenCL
+    backend keeps buffers, and PoCL its compiled work-group variants, per image size, so a few sizes
+    only (with sizes on a 64 px grid the node's memory grew 26 % over a 500-frame soak)."""
     if not spots:
         return None
     a = np.array(spots, np.float64)
     r = np.maximum(ROI_MODULES * a[:, 2], ROI_MIN)
-    x0, y0 = np.min(a[:, 0] - r), np.min(a[:, 1] - r)
-    x1, y1 = np.max(a[:, 0] + r), np.max(a[:, 1] + r)
-    x0 = max(0, int(x0) // ROI_STEP * ROI_STEP)
-    y0 = max(0, int(y0) // ROI_STEP * ROI_STEP)
-    x1 = min(w, -(-int(np.ceil(x1)) // ROI_STEP) * ROI_STEP)
-    y1 = min(h, -(-int(np.ceil(y1)) // ROI_STEP) * ROI_STEP)
-    if (x1 - x0) * (y1 - y0) > ROI_MAX_FRACTION * h * w or x1 - x0 < 16 or y1 - y0 < 16:
+    lo = np.array([np.min(a[:, 0] - r), np.min(a[:, 1] - r)])
+    hi = np.array([np.max(a[:, 0] + r), np.max(a[:, 1] + r)])
+    out = []
+    for k, size in enumerate((w, h)):
+        need = max(int(np.ceil(hi[k] - lo[k])), 1)
+        side = max(ROI_MIN_SIDE, 1 << (need - 1).bit_length())
+        if side >= size:
+            out.append((0, size))
+            continue
+        c = 0.5 * (lo[k] + hi[k])
+        o = int(min(max(round(c - side / 2), 0), size - side))
+        out.append((o, o + side))
+    (x0, x1), (y0, y1) = out
+    if (x1 - x0) * (y1 - y0) > ROI_MAX_FRACTION * h * w:
         return None
     return x0, y0, x1, y1
 
