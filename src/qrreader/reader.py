@@ -62,7 +62,7 @@ class Reader:
     every code it read (dense scenes need more tries).
     zbar_budget: ZBar calls per pass (plus ZBAR_CALLS_PER_CODE for every code read; extra passes half,
     the frame 1.5 times it): bounds the work a texture can cause (a code reads in 1-3 calls; one textured
-    photo made 162 calls, 20 Mpx, 23 s on the 2-core dev VM before this budget, ~7 s with it), and so do
+    photo made 162 calls, 20 Mpx, 23 s on the 2-core dev VM before this budget, 5.7 s with it), and so do
     ZBAR_PIXELS of crops.
     """
 
@@ -183,7 +183,9 @@ class Reader:
     def _pass(self, grey, scale, window, c, found, timing, share, roi=None):
         """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
         Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
-        None): the finder's 3-module centre must fit in the window; small blurred modules want a small one."""
+        None when this one suits them, their positions and modules (x, y, module) for the ROI of the next
+        passes, the window that suits them in any case): the finder's 3-module centre must fit in the
+        window; small blurred modules want a small one."""
         if scale == 1:
             small = grey
         elif scale < 1:
@@ -272,11 +274,10 @@ class Reader:
         if not left or len(left) > 40:
             return 0, None, [], None   # nothing left over, or a texture's worth: no more passes
         spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale) for i in left]
-        want = int(round(6 * _leftover_module(fp, left) * scale)) | 1
-        want = max(want, 15)
-        if 0.6 * window * scale <= want <= 1.6 * window * scale:
-            return len(left), None, spots, want
-        return len(left), want, spots, want
+        fit = max(int(round(6 * _leftover_module(fp, left) * scale)) | 1, 15)
+        if 0.6 * window * scale <= fit <= 1.6 * window * scale:
+            return len(left), None, spots, fit
+        return len(left), fit, spots, fit
 
     def _complete_pairs(self, grey, dark, fp, used, scale, found, timing, centres):
         """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
