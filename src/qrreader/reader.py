@@ -15,7 +15,7 @@ from .finders import FinderPatterns, find_patterns
 from .grouping import Triplet, find_triplets
 from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
-from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid
+from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid, transition_rate
 from .result import QRCode
 from .threshold import MAX_WINDOW, auto_window, check_window
 from .zbar import ZBar
@@ -30,12 +30,22 @@ UPSAMPLE_MAX_PIXELS = 250_000    # frames up to this size get a pass at twice th
                                  # small crops (BoofCV's 550x308 photos, +2 codes). Not VGA: that pass's
                                  # transient arrays raised the node's resident size 177 -> 240-260 MiB
 SIZE_FROM_TIMING = 25            # estimated sizes from which the timing patterns are counted
+# A triplet of that size whose timing patterns do not count is most likely texture. Measured on the
+# BoofCV dev half and the zxing sets: such triplets that read had neighbouring modules differing 0.39-0.51
+# of the time (rectify.transition_rate), while 62 below MIN_TRANSITIONS read nothing; and of those of
+# an estimated LARGE_UNCOUNTED modules and more 9 of 82 read, all from a crop, while the rest spent
+# 87 Mpx of ZBar (crops of 0.5 Mpx of texture take ZBar ~40 ms each). Those get the crops only
+# (and the alignment quad's grid).
+MIN_TRANSITIONS = 0.36
+LARGE_UNCOUNTED = 60
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
 ROI_MODULES = 60                 # extra passes: this many modules around each left-over pattern,
 ROI_MIN = 96                     # at least this many px,
 ROI_MIN_SIDE = 128               # sides powers of two from this,
-ROI_MAX_FRACTION = 0.5           # and the whole frame when the ROI would be more than this of it
+ROI_MAX_FRACTION = 0.75          # and the whole frame when the ROI would be more than this of it
+                                 # (0.5 -> 0.75: the same codes, a lone texture pattern at 1080p
+                                 # costs a 1024x1024 ROI instead of the frame)
 PAIR_HYPOTHESES = 120            # per pass: third-finder hypotheses whose timing patterns are counted
 EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
 EXEMPT_PIXELS = 4_000_000        # budget (texture can fool the count now and then)
@@ -375,6 +385,7 @@ class Reader:
         if scale != 1:
             quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
         centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+        n = 0           # not counted (a small code)
         if quad.size >= SIZE_FROM_TIMING:
             # the finder spacing over their module gives the size; the timing patterns count it
             n = self._timing_size(grey, fp, t, scale) if counted is UNCOUNTED else counted
@@ -383,14 +394,17 @@ class Reader:
                 quad = Quad(quad.corners, n, quad.module * quad.size / n, quad.pol, quad.finders,
                             quad.alternatives)
         self.last_candidates.append(quad)
+        if n is None and transition_rate(grey, quad.corners, quad.size) < MIN_TRANSITIONS:
+            return None                  # uncounted and smoother than a code: texture
+        crops_only = n is None and quad.size >= LARGE_UNCOUNTED
         # the fourth corner can be misled by perspective or clutter beside the code: other guesses
-        for how in ("crop", "grid", "binarized", "plaingrid"):
+        for how in ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid"):
             res = self._read_quad(grey, quad, how)
             if res is not None:
                 return _result(quad, res)
         for br in quad.other_fourths():
             q = quad.with_fourth(br)
-            for how in ("crop", "binarized"):
+            for how in ("crop",) if crops_only else ("crop", "binarized"):
                 res = self._read_quad(grey, q, how)
                 if res is not None:
                     return _result(q, res)
@@ -401,7 +415,7 @@ class Reader:
         aq = alignment_quad(grey, quad, centres)
         if aq is not None:
             self.last_candidates.append(aq)
-            for how in ("crop", "grid"):
+            for how in ("grid",) if crops_only else ("crop", "grid"):
                 res = self._read_quad(grey, aq, how)
                 if res is not None:
                     return _result(aq, res)

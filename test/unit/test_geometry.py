@@ -229,3 +229,26 @@ def test_finder_near_finds_a_finder_three_modules_from_the_guess():
     got = finder_near(img, true + np.array([3.0, -2.0]) * ppm, ppm, 0.0, 0)
     assert got is not None and np.hypot(*(got - true)) < 0.5 * ppm
     assert finder_near(np.full((200, 200), 128, np.uint8), np.array([100.0, 100.0]), ppm, 0.0, 0) is None
+
+
+@pytest.mark.parametrize("version,blur", [(3, 0.0), (10, 0.4), (25, 0.5)])
+def test_transition_rate_tells_a_code_from_smooth_texture(version, blur):
+    """A code's neighbouring modules differ about half the time (either polarity, blurred as far as ZBar
+    still reads its crop: sigma 0.5 module gives 0.43-0.44, 0.6 module 0.37-0.40 and no read); smooth
+    texture with the same corners stays under the reader's MIN_TRANSITIONS."""
+    import cv2
+    import segno
+    from qrreader.reader import MIN_TRANSITIONS
+    from qrreader.rectify import transition_rate
+    m = np.array([list(r) for r in segno.make_qr("transitions", version=version, error="l").matrix], np.uint8)
+    n, ppm, q = m.shape[0], 4, 4
+    img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+    if blur:
+        img = cv2.GaussianBlur(img, (0, 0), ppm * blur)
+    c = np.array([[q, q], [q + n, q], [q + n, q + n], [q, q + n]], float) * ppm
+    assert transition_rate(img, c, n) > 0.4
+    assert transition_rate(255 - img, c, n) > 0.4
+    rng = np.random.default_rng(version)
+    smooth = cv2.GaussianBlur(rng.normal(128, 60, img.shape).astype(np.float32), (0, 0), 3 * ppm)
+    smooth = np.clip(smooth * 4 - 384, 0, 255).astype(np.uint8)
+    assert transition_rate(smooth, c, n) < MIN_TRANSITIONS
