@@ -260,10 +260,15 @@ class Reader:
                 failures += 1
                 timing["failures"] += 1
                 if failures == 1:
-                    rest = [j for j in order[pos:] if j < head]
+                    # not those with a finder of a code read: the loop skips them (5 codes at 1080p:
+                    # 34 counts, 13 ms, saved)
+                    rest = [j for j in order[pos:] if j < head
+                            and not {triplets[j].tl, triplets[j].tr, triplets[j].bl} & used]
                     for j in rest:
                         sizes[j] = self._timing_size(grey, fp, triplets[j], scale)
-                    order = order[:pos] + sorted(rest, key=lambda j: sizes[j] is None) + \
+                    counted = set(rest)
+                    skipped = [j for j in order[pos:] if j < head and j not in counted]
+                    order = order[:pos] + sorted(rest, key=lambda j: sizes[j] is None) + skipped + \
                         [j for j in order[pos:] if j >= head]
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
