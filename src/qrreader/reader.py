@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from . import scan as _scan
-from .corners import Quad, alignment_quad, finder_near, locate, timing_size
+from .corners import Quad, alignment_quad, finder_like, finder_near, locate, timing_size
 from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .grouping import Triplet, find_triplets
@@ -159,10 +159,19 @@ class Reader:
         grey = stretch_contrast(grey)
         h, w = grey.shape
         window = self.window or auto_window(h, w)
-        left, want, spots, fit = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE)
+        left, want, spots, fit = self._pass(grey, 1, window, self.C, found, timing, share=FIRST_PASS_SHARE,
+                                            first=True)
         # the extra passes at full resolution look only around the left-over patterns when they are
-        # few: a code whose other finders were lost lies within its size of the one found
-        roi = _roi(spots, h, w)
+        # few (a code whose other finders were lost lies within its size of the one found), and around
+        # those that look like finders when some do (a texture pattern elsewhere need not widen it to
+        # the whole frame; the same codes on the BoofCV dev half and the zxing sets)
+        roi = _roi([s for s in spots if s[3]] or spots, h, w)
+        if found and not any(like for _, _, _, like in spots):
+            # a frame that read codes, and what is left over looks like no finder: texture, no more
+            # passes (on the BoofCV dev half every code an extra pass read beside one read in the first
+            # came with a left-over that does; of frames with nothing read, 3 that gained did not, and
+            # the same rule there lost a code: those keep their passes)
+            left = 0
         plan = []
         # more passes when finder patterns are left over that no code used (a code whose other finders
         # this threshold lost): with half the offset C always; with a window fitted to them when theirs
@@ -190,12 +199,13 @@ class Reader:
         self.last_timing = timing
         return found
 
-    def _pass(self, grey, scale, window, c, found, timing, share, roi=None):
+    def _pass(self, grey, scale, window, c, found, timing, share, roi=None, first=False):
         """One threshold pass over the frame (scaled down by `scale`); adds what it reads to `found`.
         Returns (finder patterns left over, a window in full-resolution pixels that suits them better or
-        None when this one suits them, their positions and modules (x, y, module) for the ROI of the next
-        passes, the window that suits them in any case): the finder's 3-module centre must fit in the
-        window; small blurred modules want a small one."""
+        None when this one suits them, their positions and modules and whether they look like finders
+        (x, y, module, finder-like; the last False unless `first`) for the next passes,
+        the window that suits them in any case): the finder's 3-module centre must fit in the window;
+        small blurred modules want a small one."""
         if scale == 1:
             small = grey
         elif scale < 1:
@@ -288,7 +298,11 @@ class Reader:
         left = [i for i in range(len(fp)) if i not in used]
         if not left or len(left) > 40:
             return 0, None, [], None   # nothing left over, or a texture's worth: no more passes
-        spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale) for i in left]
+        # (x, y, module, finder-like: asked in the first pass only; see _decode)
+        ask = first
+        spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale,
+                  ask and finder_like(small, dark, (fp.x[i], fp.y[i]), float(fp.module[i]), int(fp.pol[i])))
+                 for i in left]
         fit = max(int(round(6 * _leftover_module(fp, left) * scale)) | 1, 15)
         if 0.6 * window * scale <= fit <= 1.6 * window * scale:
             return len(left), None, spots, fit

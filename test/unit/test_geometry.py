@@ -252,3 +252,26 @@ def test_transition_rate_tells_a_code_from_smooth_texture(version, blur):
     smooth = cv2.GaussianBlur(rng.normal(128, 60, img.shape).astype(np.float32), (0, 0), 3 * ppm)
     smooth = np.clip(smooth * 4 - 384, 0, 255).astype(np.uint8)
     assert transition_rate(smooth, c, n) < MIN_TRANSITIONS
+
+
+def test_finder_like_tells_a_finder_from_texture():
+    """A code's finder pattern has a clean dark ring (and matches the finder template) in either
+    polarity; smooth texture and flat grey mostly do not."""
+    import cv2
+    import segno
+    from qrreader.corners import finder_like
+    from qrreader.threshold import threshold
+    m = 6
+    q = np.array([list(r) for r in segno.make_qr("finder like", version=2, error="l").matrix], np.uint8)
+    code = (np.kron(1 - np.pad(q, 4), np.ones((m, m), np.uint8)) * 200 + 30).astype(np.uint8)
+    centre = np.array([(4 + 3.5) * m, (4 + 3.5) * m])
+    assert finder_like(code, threshold(code, 33, 10), centre, m, 0)
+    assert finder_like(255 - code, threshold(255 - code, 33, 10), centre, m, 1)
+    flat = np.full((200, 200), 128, np.uint8)
+    assert not finder_like(flat, threshold(flat, 33, 10), np.array([100.0, 100.0]), m, 0)
+    rng = np.random.default_rng(0)
+    tex = cv2.GaussianBlur(rng.integers(0, 255, (300, 300)).astype(np.uint8), (0, 0), 4)
+    tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX)
+    dark = threshold(tex, 33, 10)
+    spots = [(x, y) for x in range(60, 260, 40) for y in range(60, 260, 40)]
+    assert sum(finder_like(tex, dark, np.array(p, float), 5.0, 0) for p in spots) <= len(spots) // 4

@@ -171,3 +171,19 @@ def test_a_code_with_one_finder_lost_is_read(numpy_reader, lost, angle):
         rot = cv2.getRotationMatrix2D((img.shape[1] / 2, img.shape[0] / 2), angle, 1.0)
         img = cv2.warpAffine(img, rot, img.shape[::-1], flags=cv2.INTER_LINEAR, borderValue=255)
     assert [c.text for c in numpy_reader.decode(img)] == ["one finder lost"]
+
+
+@pytest.mark.parametrize("seed,n", [(1, 1), (101, 1), (201, 1), (205, 5)])
+def test_generated_robot_frames_read_in_one_pass(numpy_reader, seed, n):
+    """bench/synth.py's 1080p robot frames: every code read in the first pass, and the clutter's
+    finder-like runs that are left over (no clean ring, no template match) cost no extra pass; the
+    texture triplets of the 5-code frame (neighbouring modules too alike) no ZBar call."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from synth import make_frame
+    f = make_frame(1920, 1080, n, seed, require_zxing=False)
+    got = numpy_reader.decode(f.grey)
+    assert sorted(c.text for c in got) == sorted(f.texts)
+    assert numpy_reader.last_timing["passes"] == 1
+    assert numpy_reader.last_timing["zbar_calls"] == n
