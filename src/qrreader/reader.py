@@ -288,7 +288,7 @@ class Reader:
             # the finders this code covers (not necessarily the triplet's: see _code_order)
             used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
         if not timing.get("zbar_over"):
-            self._complete_pairs(grey, dark, fp, used, scale, found, timing, centres)
+            self._complete_pairs(grey, small, dark, fp, used, scale, found, timing, centres)
         t3 = time.perf_counter()
         timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
         timing["finders_ms"] += 1e3 * (t2 - t1)
@@ -308,15 +308,25 @@ class Reader:
             return len(left), None, spots, fit
         return len(left), fit, spots, fit
 
-    def _complete_pairs(self, grey, dark, fp, used, scale, found, timing, centres):
+    def _complete_pairs(self, grey, small, dark, fp, used, scale, found, timing, centres):
         """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
         similar module, and the third where a code's geometry puts it (the pair adjacent, either one
         the top-left corner, the code on either side; or the pair diagonal). A hypothesis is read only
         when the timing patterns between the three count a size that agrees with the finders' spacing:
-        texture and neighbours' finders rarely have them. Adds to `found` and `used`."""
+        texture and neighbours' finders rarely have them. The second guess (a finder-pattern search near
+        the first) only for a pair that both look like finders (corners.finder_like): it was most of the
+        cost of a 4K frame of texture (54 searches, 57 ms), and so gated it changed no code read on the
+        BoofCV dev half and the zxing sets. Adds to `found` and `used`. (`small`: the frame at this
+        pass's scale, the one `dark` and `fp` are of.)"""
         left = [i for i in range(len(fp)) if i not in used]
         if len(left) < 2 or len(left) > 40:
             return
+        like: dict = {}
+
+        def finder_ish(k):
+            if k not in like:
+                like[k] = finder_like(small, dark, (fp.x[k], fp.y[k]), float(fp.module[k]), int(fp.pol[k]))
+            return like[k]
         h, w = grey.shape
         tries = 0
         for a in range(len(left)):
@@ -356,6 +366,8 @@ class Reader:
                     code = None
                     for g in (pts, None):
                         if g is None:       # looked for only when the first guess does not read
+                            if not (finder_ish(i) and finder_ish(j)):
+                                break
                             near = finder_near(grey, pts[new], ma * scale, float(np.arctan2(ax[1], ax[0])),
                                                int(fp.pol[i]))
                             if near is None or np.hypot(*(near - pts[new])) <= ma * scale:
