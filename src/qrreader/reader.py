@@ -253,10 +253,14 @@ class Reader:
         head = min(len(triplets), TIMING_RANK)
         sizes = [UNCOUNTED] * head
         order = list(range(len(triplets)))
+        ranking, deferred = False, []
         pos = 0
         while pos < len(order):
             k = order[pos]
             pos += 1
+            if k is None:                # the end of the ranked head: the triplets that did not count
+                order[pos:pos] = deferred
+                continue
             t = triplets[k]
             if timing.get("zbar_over"):
                 break
@@ -265,20 +269,20 @@ class Reader:
                 #         scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped above)
+            if ranking and k < head and sizes[k] is UNCOUNTED:
+                # counted on its turn, so that a triplet skipped above is never counted (5 codes at
+                # 1080p: 34 -> 2 counts, 13 ms); one that does not count waits for the end of the head
+                sizes[k] = self._timing_size(grey, fp, t, scale)
+                if sizes[k] is None:
+                    deferred.append(k)
+                    continue
             code = self._read_triplet(grey, dark, fp, t, scale, sizes[k] if k < head else UNCOUNTED)
             if code is None:
                 failures += 1
                 timing["failures"] += 1
                 if failures == 1:
-                    # not those with a finder of a code read: the loop skips them (5 codes at 1080p:
-                    # 34 counts, 13 ms, saved)
-                    rest = [j for j in order[pos:] if j < head
-                            and not {triplets[j].tl, triplets[j].tr, triplets[j].bl} & used]
-                    for j in rest:
-                        sizes[j] = self._timing_size(grey, fp, triplets[j], scale)
-                    counted = set(rest)
-                    skipped = [j for j in order[pos:] if j < head and j not in counted]
-                    order = order[:pos] + sorted(rest, key=lambda j: sizes[j] is None) + skipped + \
+                    ranking = True
+                    order = order[:pos] + [j for j in order[pos:] if j < head] + [None] + \
                         [j for j in order[pos:] if j >= head]
                 continue
             if any(c.data == code.data and _inside(c.corners, code.center) for c in found):
