@@ -166,7 +166,8 @@ class Reader:
         # those that look like finders when some do (a texture pattern elsewhere need not widen it to
         # the whole frame; the same codes on the BoofCV dev half and the zxing sets)
         roi = _roi([s for s in spots if s[3]] or spots, h, w)
-        if found and not any(like for _, _, _, like in spots):
+        like = any(s[3] for s in spots)
+        if found and not like:
             # a frame that read codes, and what is left over looks like no finder: texture, no more
             # passes (on the BoofCV dev half every code an extra pass read beside one read in the first
             # came with a left-over that does; of frames with nothing read, 3 that gained did not, and
@@ -178,7 +179,9 @@ class Reader:
         # disagrees with this one, even for one pattern (a code's other two finders lost to a window
         # twice too large: +1 on the BoofCV dev half). (Measured there: requiring two patterns for any
         # retry lost 7 of 542 codes; requiring a failed triplet too lost 14.)
-        if left >= 1 and want is not None and self.window is None:
+        if left >= 1 and want is not None and self.window is None and like:
+            # (not when no left-over looks like a finder: the same codes on the BoofCV dev half and
+            # the zxing sets, and a 4K frame of texture 4 -> 3 passes, 108-196 -> 62-77 ms)
             f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
             plan.append((f, check_odd(want // f), self.C))
         if left >= 1 and self.C >= 4:
