@@ -425,25 +425,37 @@ def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: i
     return np.array([x0 + loc[0] + side / 2.0, y0 + loc[1] + side / 2.0])
 
 
+FINDER_LIKE_PX = 6.0
+
+
 def finder_like(grey: np.ndarray, dark: np.ndarray, at: np.ndarray, m: float, pol: int) -> bool:
     """Whether a finder pattern that no code used looks like a real one: its dark ring a clean component
     of the thresholded image (as the corner search wants it), or the grey image matching the 7x7-module
     pattern (normalised cross-correlation >= 0.6 within a module of `at`). A code's finder usually has
-    both; texture that holds the 1:1:3:1:1 runs usually neither (bench/synth.py's clutter: 0.03-0.54)."""
+    both; texture that holds the 1:1:3:1:1 runs usually neither (bench/synth.py's clutter: 0.03-0.54).
+    The match is made with the module scaled to at most FINDER_LIKE_PX px (a 129 px module: 44 -> 22 ms,
+    the rest is the ring)."""
     at = np.asarray(at, np.float64)
     if _ring_corners(dark, at, m, np.array([1.0, 0.0]), np.array([0.0, 1.0]), pol) is not None:
         return True
+    r = int(np.ceil(m + 4.5 * m))                    # a module of search around the 9-module template
+    x0, y0 = int(at[0]) - r, int(at[1]) - r
+    if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0]:
+        return False
+    region = grey[y0:y0 + 2 * r, x0:x0 + 2 * r]
+    f = max(1.0, m / FINDER_LIKE_PX)
+    if f > 1.0:
+        n = max(int(round(2 * r / f)), 1)
+        region = cv2.resize(region, (n, n), interpolation=cv2.INTER_AREA)
     cells = np.full((9, 9), 255, np.uint8)
     cells[1:8, 1:8] = 0
     cells[2:7, 2:7] = 255
     cells[3:6, 3:6] = 0
-    side = max(int(round(9 * m)), 9)
+    side = max(int(round(9 * m / f)), 9)
+    if side > region.shape[0]:
+        return False
     tmpl = cv2.resize(cells, (side, side), interpolation=cv2.INTER_AREA)
     if pol:
         tmpl = 255 - tmpl
-    r = int(np.ceil(m + side / 2))
-    x0, y0 = int(at[0]) - r, int(at[1]) - r
-    if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0]:
-        return False
-    res = cv2.matchTemplate(grey[y0:y0 + 2 * r, x0:x0 + 2 * r], tmpl, cv2.TM_CCOEFF_NORMED)
+    res = cv2.matchTemplate(region, tmpl, cv2.TM_CCOEFF_NORMED)
     return float(res.max()) >= 0.6
