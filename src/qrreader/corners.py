@@ -397,16 +397,22 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
     return n
 
 
+def _finder_cells() -> np.ndarray:
+    """A finder pattern's 7x7 modules and a light module around them, 0 dark / 255 light."""
+    cells = np.full((9, 9), 255, np.uint8)
+    cells[1:8, 1:8] = 0
+    cells[2:7, 2:7] = 255
+    cells[3:6, 3:6] = 0
+    return cells
+
+
 def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0):
     """Where a finder pattern (module m px, turned by angle) best matches the grey image within `radius`
     modules of `at` (normalised cross-correlation over its 7x7 modules and a 1-module margin), or None
     when nothing there looks like one (score < 0.5). For a finder placed by geometry, whose real place
     perspective moves by a few modules."""
     k = max(int(round(m * 4)), 1)
-    cells = np.full((9, 9), 255, np.uint8)
-    cells[1:8, 1:8] = 0
-    cells[2:7, 2:7] = 255
-    cells[3:6, 3:6] = 0
+    cells = _finder_cells()
     big = cv2.resize(cells, (9 * k, 9 * k), interpolation=cv2.INTER_NEAREST)
     rot = cv2.getRotationMatrix2D((9 * k / 2, 9 * k / 2), -np.degrees(angle), 1.0)
     big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
@@ -447,10 +453,7 @@ def finder_like(grey: np.ndarray, dark: np.ndarray, at: np.ndarray, m: float, po
     if f > 1.0:
         n = max(int(round(2 * r / f)), 1)
         region = cv2.resize(region, (n, n), interpolation=cv2.INTER_AREA)
-    cells = np.full((9, 9), 255, np.uint8)
-    cells[1:8, 1:8] = 0
-    cells[2:7, 2:7] = 255
-    cells[3:6, 3:6] = 0
+    cells = _finder_cells()
     side = max(int(round(9 * m / f)), 9)
     if side > region.shape[0]:
         return False
