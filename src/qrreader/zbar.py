@@ -68,11 +68,14 @@ class Symbol:
 
 
 class ZBar:
+    """ZBar on one crop at a time. Each scan gets a scanner of its own (18 us to make): ZBar's QR decoder
+    draws on a random number generator that lives in the scanner, so a scanner kept across crops made
+    the result depend on what was scanned before (the BoofCV dev half: brightness/image021's second code
+    read after the 49 images before it, not on its own)."""
+
     def __init__(self):
         if zw is None:
             raise BackendError(f"ZBar is not available (apt install libzbar0): {_IMPORT_ERROR}")
-        self._text = self._scanner(binary=False)
-        self._binary = self._scanner(binary=True)
 
     @staticmethod
     def _scanner(binary: bool):
@@ -86,14 +89,10 @@ class ZBar:
             zw.zbar_image_scanner_set_config(s, ZBAR_QRCODE, ZBAR_CFG_BINARY, 1)
         return s
 
-    def __del__(self):
-        for s in (getattr(self, "_text", None), getattr(self, "_binary", None)):
-            if s is not None and zw is not None:
-                zw.zbar_image_scanner_destroy(s)
-
-    def _scan(self, scanner, crop: np.ndarray) -> list[Symbol]:
+    def _scan(self, binary: bool, crop: np.ndarray) -> list[Symbol]:
         crop = np.ascontiguousarray(crop, dtype=np.uint8)
         h, w = crop.shape
+        scanner = self._scanner(binary)
         img = zw.zbar_image_create()
         try:
             zw.zbar_image_set_format(img, _FOURCC_Y800)
@@ -114,10 +113,11 @@ class ZBar:
             return out
         finally:
             zw.zbar_image_destroy(img)
+            zw.zbar_image_scanner_destroy(scanner)
 
     def read(self, crop: np.ndarray):
         """(text, data bytes, ZBar points) of the symbol nearest the crop centre, or None."""
-        syms = self._scan(self._text, crop)
+        syms = self._scan(False, crop)
         if not syms:
             return None
         c = np.array(crop.shape[::-1], np.float64) / 2.0
@@ -129,6 +129,6 @@ class ZBar:
         if best.data.isascii():
             data = best.data   # an ASCII text is its own payload: no binary re-read needed
         else:
-            raw = self._scan(self._binary, crop)
+            raw = self._scan(True, crop)
             data = min(raw, key=dist).data if raw else best.data
         return payload_text(data, best.data.decode("utf-8", errors="replace")), data, best.points

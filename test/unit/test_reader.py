@@ -187,3 +187,27 @@ def test_generated_robot_frames_read_in_one_pass(numpy_reader, seed, n):
     assert sorted(c.text for c in got) == sorted(f.texts)
     assert numpy_reader.last_timing["passes"] == 1
     assert numpy_reader.last_timing["zbar_calls"] == n
+
+
+def test_zbar_reads_a_crop_the_same_every_time():
+    """ZBar's QR decoder draws random numbers from its scanner: with one scanner kept across crops this
+    borderline crop (blurred, noisy, skewed v2-v7) read in about 13 of 20 tries; every read must now
+    give the same answer, whatever was read before."""
+    import segno
+    from qrreader.zbar import ZBar
+    rng = np.random.default_rng(147)
+    v = int(rng.integers(1, 8))
+    m = np.array([list(r) for r in segno.make_qr("det147", version=v, error="l").matrix], np.uint8)
+    img = (np.kron(1 - np.pad(m, 4), np.ones((4, 4), np.uint8)) * 255).astype(np.float32)
+    n = img.shape[0]
+    src = np.float32([[0, 0], [n, 0], [n, n], [0, n]])
+    h = cv2.getPerspectiveTransform(src, (src + rng.uniform(-0.08, 0.08, (4, 2)) * n).astype(np.float32))
+    img = cv2.GaussianBlur(cv2.warpPerspective(img, h, (n, n), borderValue=255), (0, 0), float(rng.uniform(1.0, 2.6)))
+    crop = np.clip(img + rng.normal(0, float(rng.uniform(10, 40)), img.shape), 0, 255).astype(np.uint8)
+    z = ZBar()
+    first = z.read(crop)
+    for _ in range(20):
+        again = z.read(crop)
+        assert (again is None) == (first is None)
+        if first is not None:
+            assert again[1] == first[1] and np.allclose(again[2], first[2])
