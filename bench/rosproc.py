@@ -1,7 +1,6 @@
 """ROS processes for the bench scripts (soak.py, throughput.py): a roscore of their own on a free port and the
 qrreader node started through rosrun, both in their own process groups so that stopping them stops their
-children too. test/ros/conftest.py has the same two small helpers for the test fixtures (a bench script does
-not import test fixtures).
+children too. test/ros/conftest.py uses free_port() and stop() from here too.
 
 Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash`.
 """

@@ -6,9 +6,8 @@ Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.
 from __future__ import annotations
 
 import os
-import signal
-import socket
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -24,13 +23,8 @@ except ImportError as exc:  # not under the venv + ws/devel environment
     raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
+sys.path.insert(0, str(ROOT / "bench"))
+from rosproc import free_port as _free_port, stop as _stop  # noqa: E402  (the bench scripts' process helpers)
 
 
 def symbol_frame(qr, scale: int, size, at):
@@ -44,19 +38,6 @@ def symbol_frame(qr, scale: int, size, at):
     n = code.shape[0]
     frame[y0:y0 + n, x0:x0 + n] = code
     return frame, np.array([[x0, y0], [x0 + n, y0], [x0 + n, y0 + n], [x0, y0 + n]], float)
-
-def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
-    """SIGINT to the process group (roscore's children too), SIGKILL when it lingers."""
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    except ProcessLookupError:
-        pass
 
 
 @pytest.fixture(scope="session")
