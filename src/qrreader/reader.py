@@ -41,6 +41,8 @@ LARGE_UNCOUNTED = 60
 TIMING_RANK = 40                 # triplets per pass whose timing patterns are counted before decoding
 UNCOUNTED = object()
 ROI_MODULES = 60                 # extra passes: this many modules around each left-over pattern,
+ROI_MODULES_UNLIKE = 30          # (this many when none looks like a finder: the same codes on the BoofCV
+                                 # dev half and the zxing sets; a 1080p frame of texture 22 -> 18 ms, NumPy)
 ROI_MIN = 96                     # at least this many px,
 ROI_MIN_SIDE = 128               # sides powers of two from this,
 ROI_MAX_FRACTION = 0.75          # and the whole frame when the ROI would be more than this of it
@@ -165,8 +167,8 @@ class Reader:
         # few (a code whose other finders were lost lies within its size of the one found), and around
         # those that look like finders when some do (a texture pattern elsewhere need not widen it to
         # the whole frame; the same codes on the BoofCV dev half and the zxing sets)
-        roi = _roi([s for s in spots if s[3]] or spots, h, w)
         like = any(s[3] for s in spots)
+        roi = _roi([s for s in spots if s[3]] or spots, h, w, ROI_MODULES if like else ROI_MODULES_UNLIKE)
         if found and not like:
             # a frame that read codes, and what is left over looks like no finder: texture, no more
             # passes (on the BoofCV dev half every code an extra pass read beside one read in the first
@@ -497,8 +499,8 @@ class Reader:
         return self._zbar.read(crop)
 
 
-def _roi(spots, h: int, w: int):
-    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module) out to ROI_MODULES modules, or
+def _roi(spots, h: int, w: int, modules: float = ROI_MODULES):
+    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module, ...) out to `modules` modules, or
     None for the whole frame when that would cover more than ROI_MAX_FRACTION of it. Its sides are powers
     of two (at least ROI_MIN_SIDE) or the frame's, moved inside the frame rather than cut: the OpenCL
     backend keeps buffers, and PoCL its compiled work-group variants, per image size, so a few sizes
@@ -506,7 +508,7 @@ def _roi(spots, h: int, w: int):
     if not spots:
         return None
     a = np.array(spots, np.float64)
-    r = np.maximum(ROI_MODULES * a[:, 2], ROI_MIN)
+    r = np.maximum(modules * a[:, 2], ROI_MIN)
     lo = np.array([np.min(a[:, 0] - r), np.min(a[:, 1] - r)])
     hi = np.array([np.max(a[:, 0] + r), np.max(a[:, 1] + r)])
     out = []
