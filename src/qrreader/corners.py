@@ -386,11 +386,13 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
         re_, ce = np.nonzero(e == -1)               # pair up in order
         good = (ce - cs >= spm / 3.0) & (cs > 0) & (ce < steps)
         counts = np.bincount(rs[good], minlength=len(offs)).tolist()
-        c = max(counts)
-        j = counts.index(c)
-        if not ((j > 0 and counts[j - 1] == c) or (j + 1 < len(counts) and counts[j + 1] == c)):
-            return None                             # one offset alone: noise, not the timing row
-        sizes.append(2 * c + 13)
+        # the most light runs that two neighbouring offsets agree on: one offset alone is noise, e.g.
+        # one sampling the edge between the timing row and a data row of a sharp code (v2-v4 at 4 px
+        # per module counted 8, 8, 8, 8, 8, 11, 5 across the offsets)
+        pairs = [a for a, b in zip(counts, counts[1:]) if a == b and a > 0]
+        if not pairs:
+            return None
+        sizes.append(2 * max(pairs) + 13)
     n = sizes[0]
     if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
         return None

@@ -175,6 +175,26 @@ def test_timing_size_counts_the_timing_patterns(version, blur, err):
     assert timing_size(255 - img, centres, (ppm * err[0], ppm * err[1]), 1) == n
 
 
+@pytest.mark.parametrize("version", [2, 3, 4])
+def test_timing_size_of_a_sharp_small_code(version):
+    """A sharp code at exactly 4 px per module: the offset that samples the edge between the timing row
+    and the data row below counts more runs than the rest (8, 8, 8, 8, 8, 11, 5 for a v3); the count is
+    the one that neighbouring offsets agree on, not that lone maximum."""
+    from qrreader.corners import timing_size
+    ppm, q = 4, 4
+    for seed in (0, 1):
+        m = np.array([list(r) for r in segno_matrix(f"sharp {seed}", version)], np.uint8)
+        n = m.shape[0]
+        img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+        centres = np.array([[q + 3.5, q + 3.5], [q + n - 3.5, q + 3.5], [q + 3.5, q + n - 3.5]]) * ppm
+        assert timing_size(img, centres, (ppm, ppm), 0) == n
+
+
+def segno_matrix(text, version):
+    import segno
+    return segno.make_qr(text, version=version, error="l").matrix
+
+
 def test_timing_size_of_texture_is_none():
     from qrreader.corners import timing_size
     rng = np.random.default_rng(5)
