@@ -308,9 +308,8 @@ class Reader:
         if not left or len(left) > 40:
             return 0, None, [], None   # nothing left over, or a texture's worth: no more passes
         # (x, y, module, finder-like: asked in the first pass only; see _decode)
-        ask = first
         spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale,
-                  ask and finder_like(small, dark, (fp.x[i], fp.y[i]), float(fp.module[i]), int(fp.pol[i])))
+                  first and finder_like(small, dark, (fp.x[i], fp.y[i]), float(fp.module[i]), int(fp.pol[i])))
                  for i in left]
         fit = max(int(round(6 * _leftover_module(fp, left) * scale)) | 1, 15)
         if 0.6 * window * scale <= fit <= 1.6 * window * scale:
