@@ -296,8 +296,14 @@ class Reader:
             timing["codes"] = len(found)
             # the finders this code covers (not necessarily the triplet's: see _code_order)
             used |= set(np.nonzero(_inside_many(code.corners, centres))[0].tolist())
+        like: dict = {}    # finder index -> finder_like, asked at most once a pass (pairs, then spots)
+
+        def finder_ish(k):
+            if k not in like:
+                like[k] = finder_like(small, dark, (fp.x[k], fp.y[k]), float(fp.module[k]), int(fp.pol[k]))
+            return like[k]
         if not timing.get("zbar_over"):
-            self._complete_pairs(grey, small, dark, fp, used, scale, found, timing, centres)
+            self._complete_pairs(grey, small, dark, fp, used, scale, found, timing, centres, finder_ish)
         t3 = time.perf_counter()
         timing["threshold_scan_ms"] += 1e3 * (t1 - t0)
         timing["finders_ms"] += 1e3 * (t2 - t1)
@@ -309,14 +315,14 @@ class Reader:
             return 0, None, [], None   # nothing left over, or a texture's worth: no more passes
         # (x, y, module, finder-like: asked in the first pass only; see _decode)
         spots = [(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale,
-                  first and finder_like(small, dark, (fp.x[i], fp.y[i]), float(fp.module[i]), int(fp.pol[i])))
+                  first and finder_ish(i))
                  for i in left]
         fit = max(int(round(6 * _leftover_module(fp, left) * scale)) | 1, 15)
         if 0.6 * window * scale <= fit <= 1.6 * window * scale:
             return len(left), None, spots, fit
         return len(left), fit, spots, fit
 
-    def _complete_pairs(self, grey, small, dark, fp, used, scale, found, timing, centres):
+    def _complete_pairs(self, grey, small, dark, fp, used, scale, found, timing, centres, finder_ish):
         """Codes with one finder lost (glare, a stain, a blurred corner): two left-over finders of a
         similar module, and the third where a code's geometry puts it (the pair adjacent, either one
         the top-left corner, the code on either side; or the pair diagonal). A hypothesis is read only
@@ -325,16 +331,10 @@ class Reader:
         the first) only for a pair that both look like finders (corners.finder_like): it was most of the
         cost of a 4K frame of texture (54 searches, 57 ms), and so gated it changed no code read on the
         BoofCV dev half and the zxing sets. Adds to `found` and `used`. (`small`: the frame at this
-        pass's scale, the one `dark` and `fp` are of.)"""
+        pass's scale, the one `dark` and `fp` are of; `finder_ish(k)`: the pass's cached finder_like.)"""
         left = [i for i in range(len(fp)) if i not in used]
         if len(left) < 2 or len(left) > 40:
             return
-        like: dict = {}
-
-        def finder_ish(k):
-            if k not in like:
-                like[k] = finder_like(small, dark, (fp.x[k], fp.y[k]), float(fp.module[k]), int(fp.pol[k]))
-            return like[k]
         h, w = grey.shape
         tries = 0
         for a in range(len(left)):
