@@ -119,11 +119,15 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
     return centre + d * t
 
 
-def _ring_corners(dark, centre, m, uh, vh, pol):
+_RING_STEPS = np.linspace(2.6, 3.4, 9)    # modules out from the centre where the ring's seed is looked for
+
+
+def _ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     """Outer corners of a finder pattern from its dark ring: the ring's pixels (one connected component,
     found from the centre along the code's u axis, 2.5..3.5 modules out) that reach furthest along the
     four diagonals (-u-v, +u-v, +u+v, -u+v). Perspective keeps these extremes at the corners where a
-    ray from the centre would exit the ring's side. None when the ring is not a clean component."""
+    ray from the centre would exit the ring's side. None when the ring is not a clean component
+    (check_only: True when it is, and nothing else computed)."""
     h, w = dark.shape
     r = int(np.ceil(6 * m)) + 2
     x0, y0 = max(int(centre[0]) - r, 0), max(int(centre[1]) - r, 0)
@@ -131,55 +135,60 @@ def _ring_corners(dark, centre, m, uh, vh, pol):
     if x1 - x0 < 5 or y1 - y0 < 5:
         return None
     roi = np.ascontiguousarray(dark[y0:y1, x0:x1] ^ pol)
-    n, labels = cv2.connectedComponents(roi, connectivity=8)
-    seed = None
-    for k in np.linspace(2.6, 3.4, 9):
-        px, py = centre + k * m * uh
-        ix, iy = int(round(px)) - x0, int(round(py)) - y0
-        if 0 <= ix < roi.shape[1] and 0 <= iy < roi.shape[0] and roi[iy, ix]:
-            seed = labels[iy, ix]
-            break
-    if seed is None:
+    # area and bounding box from the labelling itself: most rejections need no pixel list
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8)
+    p = centre[None, :] + (_RING_STEPS * m)[:, None] * uh[None, :]
+    ix, iy = np.rint(p[:, 0]).astype(np.int64) - x0, np.rint(p[:, 1]).astype(np.int64) - y0
+    ok = (ix >= 0) & (ix < roi.shape[1]) & (iy >= 0) & (iy < roi.shape[0])
+    ok[ok] = roi[iy[ok], ix[ok]] != 0
+    if not ok.any():
         return None
-    ys, xs = np.nonzero(labels == seed)
-    area = len(xs)
+    k = int(np.argmax(ok))
+    seed = labels[iy[k], ix[k]]
+    left, top, bw, bh, area = (int(v) for v in stats[seed])
     if not (8 * m * m <= area <= 45 * m * m):     # the ring is 24 modules^2
         return None
-    if xs.min() == 0 or ys.min() == 0 or xs.max() == roi.shape[1] - 1 or ys.max() == roi.shape[0] - 1:
+    if left == 0 or top == 0 or left + bw == roi.shape[1] or top + bh == roi.shape[0]:
         if not (x0 == 0 or y0 == 0 or x1 == w or y1 == h):
             return None                              # runs out of the window: merged with other dark
-    pts = np.stack([xs + x0 + 0.5, ys + y0 + 0.5], axis=1)
-    rough = []
-    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-        d = su * uh + sv * vh
-        k = int(np.argmax(pts @ d))
-        rough.append(pts[k] + 0.5 * np.sign(d))   # the extreme pixel's centre is half a pixel inside
-    # refine: a straight line through the ring's outer boundary along each side (its middle part, between
-    # the rough corners); the corners are where adjacent sides meet: sub-pixel, and true to the finder's
-    # own edges under perspective and rotation
+    if check_only:
+        return True
     mask = (labels == seed).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if not contours:
-        return rough, None
-    b = max(contours, key=len).reshape(-1, 2).astype(np.float64) + np.array([x0 + 0.5, y0 + 0.5])
+        return None
+    c = max(contours, key=len).reshape(-1, 2)
+    # the pixels reaching furthest along a direction lie on the outer boundary: the contour's pixels
+    # suffice; ties go to the first in raster order, as over all pixels
+    pts = c + np.array([x0 + 0.5, y0 + 0.5])
+    raster = c[:, 1].astype(np.int64) * roi.shape[1] + c[:, 0]
+    diag = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+    dirs = diag[:, 0:1] * uh[None, :] + diag[:, 1:2] * vh[None, :]            # (4, 2)
+    proj = pts[:, 0:1] * dirs[None, :, 0] + pts[:, 1:2] * dirs[None, :, 1]   # (n, 4)
+    k = np.argmin(np.where(proj == proj.max(axis=0), raster[:, None], np.iinfo(np.int64).max), axis=0)
+    rough = pts[k] + 0.5 * np.sign(dirs)     # the extreme pixel's centre is half a pixel inside
+    # refine: a straight line through the ring's outer boundary along each side (its middle part, between
+    # the rough corners); the corners are where adjacent sides meet: sub-pixel, and true to the finder's
+    # own edges under perspective and rotation
+    seg = np.roll(rough, -1, axis=0) - rough          # top (TL-TR), right (TR-BR), bottom (BR-BL), left
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    if length.min() < 3:
+        return list(rough), None
+    tan = seg / length[:, None]
+    nrm = np.stack([tan[:, 1], -tan[:, 0]], axis=1)   # outward for the clockwise order TL, TR, BR, BL
+    rel = pts[None, :, :] - rough[:, None, :]          # (4, n, 2)
+    t = np.matmul(rel, tan[:, :, None])[..., 0]
+    dist = np.abs(np.matmul(rel, nrm[:, :, None])[..., 0])
+    sel = (t >= 0.2 * length[:, None]) & (t <= 0.8 * length[:, None]) & (dist <= max(1.5, 0.35 * m))
+    if sel.sum(axis=1).min() < 3:
+        return list(rough), None
+    pts32 = pts.astype(np.float32)
     sides = []
-    for k in range(4):                               # top (TL-TR), right (TR-BR), bottom (BR-BL), left
-        p0, p1 = rough[k], rough[(k + 1) % 4]
-        seg = p1 - p0
-        length = float(np.hypot(*seg))
-        if length < 3:
-            return rough, None
-        tan = seg / length
-        nrm = np.array([tan[1], -tan[0]])            # outward for the clockwise order TL, TR, BR, BL
-        rel = b - p0
-        t = rel @ tan
-        dist = np.abs(rel @ nrm)
-        mid = b[(t >= 0.2 * length) & (t <= 0.8 * length) & (dist <= max(1.5, 0.35 * m))]
-        if len(mid) < 3:
-            return rough, None
-        vx, vy, px, py = cv2.fitLine(mid.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01).ravel()
+    for k in range(4):
+        vx, vy, px, py = cv2.fitLine(pts32[sel[k]], cv2.DIST_L2, 0, 0.01, 0.01).ravel()
         # boundary pixel centres lie half a pixel inside the edge
-        sides.append((np.array([px, py], np.float64) + 0.5 * nrm, np.array([vx, vy], np.float64)))
+        sides.append((np.array([px, py], np.float64) + 0.5 * nrm[k], np.array([vx, vy], np.float64)))
+    rough = list(rough)
     out = [_intersect(*sides[3], *sides[0]), _intersect(*sides[0], *sides[1]),
            _intersect(*sides[1], *sides[2]), _intersect(*sides[2], *sides[3])]
     if any(o is None or np.hypot(*(o - r)) > max(2.0, 0.7 * m) for o, r in zip(out, rough)):
@@ -444,7 +453,7 @@ def finder_like(grey: np.ndarray, dark: np.ndarray, at: np.ndarray, m: float, po
     The match is made with the module scaled to at most FINDER_LIKE_PX px (a 129 px module: 44 -> 22 ms,
     the rest is the ring)."""
     at = np.asarray(at, np.float64)
-    if _ring_corners(dark, at, m, np.array([1.0, 0.0]), np.array([0.0, 1.0]), pol) is not None:
+    if _ring_corners(dark, at, m, np.array([1.0, 0.0]), np.array([0.0, 1.0]), pol, check_only=True):
         return True
     r = int(np.ceil(m + 4.5 * m))                    # a module of search around the 9-module template
     x0, y0 = int(at[0]) - r, int(at[1]) - r
