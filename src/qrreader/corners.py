@@ -417,24 +417,36 @@ def _finder_cells() -> np.ndarray:
     return cells
 
 
-def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0):
-    """Where a finder pattern (module m px, turned by angle) best matches the grey image within `radius`
-    modules of `at` (normalised cross-correlation over its 7x7 modules and a 1-module margin), or None
-    when nothing there looks like one (score < 0.5). For a finder placed by geometry, whose real place
-    perspective moves by a few modules."""
+def _finder_template(m: float, angle: float, pol: int) -> np.ndarray:
+    """A finder pattern and its light margin (9x9 modules) in grey, module m px, turned by angle: drawn
+    at 4x and shrunk (smooth edges)."""
     k = max(int(round(m * 4)), 1)
-    cells = _finder_cells()
-    big = cv2.resize(cells, (9 * k, 9 * k), interpolation=cv2.INTER_NEAREST)
+    big = cv2.resize(_finder_cells(), (9 * k, 9 * k), interpolation=cv2.INTER_NEAREST)
     rot = cv2.getRotationMatrix2D((9 * k / 2, 9 * k / 2), -np.degrees(angle), 1.0)
     big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
     side = max(int(round(9 * m)), 9)
     tmpl = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
-    if pol:
-        tmpl = 255 - tmpl
+    return 255 - tmpl if pol else tmpl
+
+
+def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0,
+                templates: dict | None = None):
+    """Where a finder pattern (module m px, turned by angle) best matches the grey image within `radius`
+    modules of `at` (normalised cross-correlation over its 7x7 modules and a 1-module margin), or None
+    when nothing there looks like one (score < 0.5). For a finder placed by geometry, whose real place
+    perspective moves by a few modules. `templates`: a dict that keeps the drawn templates by (m, angle,
+    pol) for later calls (a pair's hypotheses share their angles; drawing was 2/3 of the cost)."""
+    side = max(int(round(9 * m)), 9)
     r = int(np.ceil(radius * m + side / 2))
     x0, y0 = int(at[0]) - r, int(at[1]) - r
     if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0] or 2 * r < side:
         return None
+    key = (float(m), float(angle), int(pol))
+    tmpl = None if templates is None else templates.get(key)
+    if tmpl is None:
+        tmpl = _finder_template(m, angle, pol)
+        if templates is not None:
+            templates[key] = tmpl
     res = cv2.matchTemplate(grey[y0:y0 + 2 * r, x0:x0 + 2 * r], tmpl, cv2.TM_CCOEFF_NORMED)
     _, best, _, loc = cv2.minMaxLoc(res)
     if best < 0.5:

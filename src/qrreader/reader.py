@@ -97,6 +97,7 @@ class Reader:
         self._backend = self._make_backend(backend, device)
         self._zbar = ZBar()
         self._exempt = False
+        self._templates: dict = {}
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_timing: dict = {}
         self.last_candidates: list = []
@@ -157,6 +158,7 @@ class Reader:
         found: list[QRCode] = []
         self.last_candidates = []
         self._timing = timing
+        self._templates = {}     # finder_near's drawn templates, for this frame only
         timing["codes"] = 0
         grey = stretch_contrast(grey)
         h, w = grey.shape
@@ -377,7 +379,7 @@ class Reader:
                             if not (finder_ish(i) and finder_ish(j)):
                                 break
                             near = finder_near(grey, pts[new], ma * scale, float(np.arctan2(ax[1], ax[0])),
-                                               int(fp.pol[i]))
+                                               int(fp.pol[i]), templates=self._templates)
                             if near is None or np.hypot(*(near - pts[new])) <= ma * scale:
                                 break
                             g = pts.copy()

@@ -1,4 +1,5 @@
 """Stages 3-5 on codes with known geometry: finder centres, triplet orientation, corners."""
+import cv2
 import numpy as np
 import pytest
 
@@ -249,6 +250,27 @@ def test_finder_near_finds_a_finder_three_modules_from_the_guess():
     got = finder_near(img, true + np.array([3.0, -2.0]) * ppm, ppm, 0.0, 0)
     assert got is not None and np.hypot(*(got - true)) < 0.5 * ppm
     assert finder_near(np.full((200, 200), 128, np.uint8), np.array([100.0, 100.0]), ppm, 0.0, 0) is None
+
+
+def test_finder_near_reuses_its_templates_and_answers_the_same():
+    import segno
+    from qrreader.corners import finder_near
+    m = np.array([list(r) for r in segno.make_qr("templates", version=2, error="l").matrix], np.uint8)
+    ppm, q = 5, 8
+    img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
+    img = cv2.warpAffine(img, cv2.getRotationMatrix2D((img.shape[1] / 2, img.shape[0] / 2), 20, 1.0),
+                         img.shape[::-1], borderValue=255)
+    templates: dict = {}
+    found = 0
+    for at in ([60.0, 62.0], [150.0, 70.0], [66.0, 150.0]):
+        plain = finder_near(img, np.array(at), ppm, np.radians(-20), 0)
+        kept = finder_near(img, np.array(at), ppm, np.radians(-20), 0, templates=templates)
+        assert (plain is None) == (kept is None) and (plain is None or np.array_equal(plain, kept))
+        found += plain is not None
+    assert found >= 2
+    assert len(templates) == 1                                   # one module size, angle and polarity
+    finder_near(img, np.array([60.0, 62.0]), ppm, np.radians(70), 0, templates=templates)
+    assert len(templates) == 2
 
 
 @pytest.mark.parametrize("version,blur", [(3, 0.0), (10, 0.4), (25, 0.5)])
