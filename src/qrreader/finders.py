@@ -56,6 +56,15 @@ class FinderPatterns:
         mx, my = self.module_x[i], self.module_y[i]
         return np.maximum(c, s) / np.sqrt((c / mx) ** 2 + (s / my) ** 2)
 
+    @staticmethod
+    def concat(parts: list) -> "FinderPatterns":
+        """Patterns of several parts of a frame, strongest first as find_patterns orders them."""
+        if len(parts) == 1:
+            return parts[0]
+        fp = FinderPatterns(*(np.concatenate([getattr(p, f) for p in parts])
+                              for f in ("x", "y", "module_x", "module_y", "pol", "strength")))
+        return fp.take(np.lexsort((fp.x, fp.y, -fp.strength)))
+
     def take(self, idx) -> "FinderPatterns":
         return FinderPatterns(self.x[idx], self.y[idx], self.module_x[idx], self.module_y[idx],
                               self.pol[idx], self.strength[idx])

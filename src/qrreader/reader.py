@@ -230,16 +230,22 @@ class Reader:
                             timing["zbar_calls"], timing["zbar_px"], len(found))
         if roi is None:
             dark, rows, cols = self._threshold_scan(small, window, c)
+            t1 = time.perf_counter()
+            fp = find_patterns(rows, cols)
         else:
-            x0, y0, x1, y1 = roi
-            part, rows, cols = self._threshold_scan(small[y0:y1, x0:x1], window, c)
             dark = np.zeros(small.shape, np.uint8)      # light outside: the later stages see the frame
-            dark[y0:y1, x0:x1] = part
-        t1 = time.perf_counter()
-        fp = find_patterns(rows, cols)
-        if roi is not None:
-            fp.x = fp.x + roi[0]
-            fp.y = fp.y + roi[1]
+            parts, t_find = [], 0.0
+            for x0, y0, x1, y1 in roi:                  # disjoint rectangles (see _roi)
+                part, rows, cols = self._threshold_scan(small[y0:y1, x0:x1], window, c)
+                dark[y0:y1, x0:x1] = part
+                tf = time.perf_counter()
+                p = find_patterns(rows, cols)
+                p.x = p.x + x0
+                p.y = p.y + y0
+                parts.append(p)
+                t_find += time.perf_counter() - tf
+            fp = FinderPatterns.concat(parts)
+            t1 = time.perf_counter() - t_find
         if found and len(fp):
             # patterns inside codes already read (an earlier pass) can only make the same codes again
             c = np.stack([fp.x, fp.y], axis=1) * scale
@@ -501,15 +507,41 @@ class Reader:
 
 
 def _roi(spots, h: int, w: int, modules: float = ROI_MODULES):
-    """(x0, y0, x1, y1) around the left-over finder patterns (x, y, module, ...) out to `modules` modules, or
-    None for the whole frame when that would cover more than ROI_MAX_FRACTION of it. Its sides are powers
-    of two (at least ROI_MIN_SIDE) or the frame's, moved inside the frame rather than cut: the OpenCL
-    backend keeps buffers, and PoCL its compiled work-group variants, per image size, so a few sizes
-    only (with sizes on a 64 px grid the node's memory grew 26 % over a 500-frame soak)."""
+    """Disjoint rectangles (x0, y0, x1, y1) around the left-over finder patterns (x, y, module, ...) out to
+    `modules` modules, or None for the whole frame when they would cover more than ROI_MAX_FRACTION of
+    it. Each is the box of a group of patterns whose boxes overlap, so that patterns far apart get a
+    rectangle each (a 4K frame of texture with four left-overs in its corners: 2 x 4 Mpx instead of the
+    frame). A box's sides are powers of two (at least ROI_MIN_SIDE) or the frame's, moved inside the
+    frame rather than cut: the OpenCL backend keeps buffers, and PoCL its compiled work-group variants,
+    per image size, so a few sizes only (with sizes on a 64 px grid the node's memory grew 26 % over a
+    500-frame soak)."""
     if not spots:
         return None
     a = np.array(spots, np.float64)
     r = np.maximum(modules * a[:, 2], ROI_MIN)
+    groups = [[i] for i in range(len(a))]
+    boxes = [_box(a[g], r[g], h, w) for g in groups]
+    merged = True
+    while merged:               # merge any two groups whose boxes overlap, until none do
+        merged = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = boxes[i], boxes[j]
+                if ax0 < bx1 and bx0 < ax1 and ay0 < by1 and by0 < ay1:
+                    groups[i] += groups.pop(j)
+                    boxes.pop(j)
+                    boxes[i] = _box(a[groups[i]], r[groups[i]], h, w)
+                    merged = True
+                    break
+            if merged:
+                break
+    if sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes) > ROI_MAX_FRACTION * h * w:
+        return None
+    return boxes
+
+
+def _box(a: np.ndarray, r: np.ndarray, h: int, w: int):
+    """The box of _roi around patterns a (x, y, ...) with radii r."""
     lo = np.array([np.min(a[:, 0] - r), np.min(a[:, 1] - r)])
     hi = np.array([np.max(a[:, 0] + r), np.max(a[:, 1] + r)])
     out = []
@@ -523,8 +555,6 @@ def _roi(spots, h: int, w: int, modules: float = ROI_MODULES):
         o = int(min(max(round(c - side / 2), 0), size - side))
         out.append((o, o + side))
     (x0, x1), (y0, y1) = out
-    if (x1 - x0) * (y1 - y0) > ROI_MAX_FRACTION * h * w:
-        return None
     return x0, y0, x1, y1
 
 

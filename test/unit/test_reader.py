@@ -211,3 +211,25 @@ def test_zbar_reads_a_crop_the_same_every_time():
         assert (again is None) == (first is None)
         if first is not None:
             assert again[1] == first[1] and np.allclose(again[2], first[2])
+
+
+def test_extra_pass_regions_are_disjoint_boxes_around_far_apart_left_overs():
+    from qrreader.reader import ROI_MAX_FRACTION, _roi
+    h, w = 2160, 3840
+    # (x, y, module, finder-like): four lone patterns in the corners, 30 modules of 8 px around each
+    spots = [(300.0, 300.0, 8.0, False), (3500.0, 300.0, 8.0, False), (300.0, 1900.0, 8.0, False),
+             (3500.0, 1900.0, 8.0, False)]
+    boxes = _roi(spots, h, w, 30)
+    assert boxes is not None and len(boxes) == 4          # one box around all of them: the whole frame
+    for (x, y, m, _), (x0, y0, x1, y1) in zip(spots, sorted(boxes, key=lambda b: (b[1], b[0]))):
+        assert x0 <= x - 30 * m and x + 30 * m <= x1 and y0 <= y - 30 * m and y + 30 * m <= y1
+        assert {x1 - x0, y1 - y0} <= {128, 256, 512, 1024, 2048}
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
+    assert sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes) <= ROI_MAX_FRACTION * h * w
+    # two patterns close together: one box around both
+    assert len(_roi([(1000.0, 1000.0, 8.0, True), (1300.0, 1100.0, 8.0, True)], h, w, 30)) == 1
+    # patterns everywhere: the whole frame
+    grid = [(float(x), float(y), 8.0, False) for x in range(200, 3840, 600) for y in range(200, 2160, 500)]
+    assert _roi(grid, h, w, 30) is None
