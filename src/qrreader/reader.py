@@ -48,6 +48,8 @@ ROI_MIN_SIDE = 128               # sides powers of two from this,
 ROI_MAX_FRACTION = 0.75          # and the whole frame when the ROI would be more than this of it
                                  # (0.5 -> 0.75: the same codes, a lone texture pattern at 1080p
                                  # costs a 1024x1024 ROI instead of the frame)
+# the spacing sizes that a timing count n (21..177) can agree with: |n - size| <= max(4, n / 5)
+SIZE_FITS = (21 - 4.0, 177 + 0.2 * 177)
 PAIR_HYPOTHESES = 120            # per pass: third-finder hypotheses whose timing patterns are counted
 EXEMPT_CALLS = 30                # ZBar calls and crop pixels per frame for such triplets past the
 EXEMPT_PIXELS = 4_000_000        # budget (texture can fool the count now and then)
@@ -377,6 +379,9 @@ class Reader:
                     # pattern's row and column runs show
                     ax = others[0] - tl
                     ma = 0.5 * float(fp.module_along(i, ax) + fp.module_along(j, ax))
+                    spaced = side / ma + 7           # the size the finders' spacing gives
+                    if not SIZE_FITS[0] <= spaced <= SIZE_FITS[1]:
+                        continue    # no count of 21..177 could agree with it (below): none is made
                     # perspective moves the third finder a few modules from where square geometry puts
                     # it: its pattern, if still there, nearby, as a second guess
                     code = None
@@ -391,7 +396,7 @@ class Reader:
                             g = pts.copy()
                             g[new] = near
                         n = timing_size(grey, g, (ma * scale, ma * scale), int(fp.pol[i]))
-                        if n is None or abs(n - (side / ma + 7)) > max(4.0, 0.2 * n):
+                        if n is None or abs(n - spaced) > max(4.0, 0.2 * n):
                             continue
                         code = self._read_hypothesis(grey, dark, fp, g / scale, ma, int(fp.pol[i]), scale, n)
                         if code is not None:
