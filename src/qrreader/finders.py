@@ -155,23 +155,36 @@ def find_patterns(rows: Hits, cols: Hits) -> FinderPatterns:
     if len(rc.along) == 0 or len(cc.along) == 0:
         z = np.zeros(0)
         return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
+    # candidate pairs: a column cluster whose x is within the largest possible 2 * tol (below) of the
+    # row cluster's (a window in the clusters sorted by x instead of every row x column pair: a textured
+    # photo makes 2,000 x 2,500 of them)
+    by_x = np.argsort(cc.across, kind="stable")
+    sx = cc.across[by_x]
+    reach = 2 * (0.5 + 0.5 * (rc.width + cc.width.max()) / 14.0)
+    lo = np.searchsorted(sx, rc.along - reach, side="left")
+    hi = np.searchsorted(sx, rc.along + reach, side="right")
+    cnt = hi - lo
+    ri = np.repeat(np.arange(len(rc.along)), cnt)
+    ci = by_x[np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(lo, cnt)]
     # row cluster: x = along, y = across; column cluster: x = across, y = along
-    rx, ry = rc.along[:, None], rc.across[:, None]
-    cx, cy = cc.across[None, :], cc.along[None, :]
-    rw, cw = rc.width[:, None], cc.width[None, :]
+    rx, ry = rc.along[ri], rc.across[ri]
+    cx, cy = cc.across[ci], cc.along[ci]
+    rw, cw = rc.width[ri], cc.width[ci]
     tol = 0.5 + 0.5 * (rw + cw) / 14.0                      # one module (mean of both), + half a pixel
-    cross = ((rx >= cc.lo[None, :] - tol) & (rx <= cc.hi[None, :] + tol)
-             & (cy >= rc.lo[:, None] - tol) & (cy <= rc.hi[:, None] + tol))
+    cross = ((rx >= cc.lo[ci] - tol) & (rx <= cc.hi[ci] + tol)
+             & (cy >= rc.lo[ri] - tol) & (cy <= rc.hi[ri] + tol))
     close = (np.abs(rx - cx) <= 2 * tol) & (np.abs(ry - cy) <= 2 * tol)
     similar = (rw <= 3.0 * cw) & (cw <= 3.0 * rw)           # strong perspective foreshortens one way
-    same = rc.pol[:, None] == cc.pol[None, :]
-    ok = cross & close & similar & same
-    ri, ci = np.nonzero(ok)
+    same = rc.pol[ri] == cc.pol[ci]
+    ok = np.nonzero(cross & close & similar & same)[0]
+    ri, ci = ri[ok], ci[ok]
+    o = np.lexsort((ci, ri))                                # row-major, as over the full matrix
+    ri, ci = ri[o], ci[o]
     if len(ri) == 0:
         z = np.zeros(0)
         return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
     # one-to-one: best pairs first (closest centres), each cluster used once
-    d = np.hypot(rx[ri, 0] - cx[0, ci], ry[ri, 0] - cy[0, ci])
+    d = np.hypot(rc.along[ri] - cc.across[ci], rc.across[ri] - cc.along[ci])
     o = np.argsort(d, kind="stable")
     ri, ci = ri[o], ci[o]
     _, first_r = np.unique(ri, return_index=True)
