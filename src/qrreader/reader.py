@@ -193,9 +193,12 @@ class Reader:
         if left >= 1 and self.C >= 4:
             plan.append((1, window, self.C // 2))
         small = h * w <= UPSAMPLE_MAX_PIXELS
-        if left >= 1 and small and self.window is None:
+        if (left >= 1 or found) and small and self.window is None:
             # a small frame's codes have small modules: runs of 2-4 px hold the 1:1:3:1:1 ratio only
-            # roughly; interpolated to twice the size their widths come out to half a pixel
+            # roughly; interpolated to twice the size their widths come out to half a pixel. Also
+            # when a code was read and nothing is left over: its neighbours' finders may be lost
+            # altogether (+1 on the BoofCV dev half, blurred/image025; not when nothing was read:
+            # no code more, and the zxing sets' thumbnails 28 -> 41 s)
             plan.append((0.5, check_odd(2 * (fit or window)), self.C))
         for scale, win, c in plan[:3 if small else 2]:
             self._pass(grey, scale, win, c, found, timing, share=EXTRA_PASS_SHARE, roi=roi if scale == 1 else None)

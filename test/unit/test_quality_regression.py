@@ -50,7 +50,8 @@ RECENT = {"detection/brightness/image007.jpg": 3, "detection/brightness/image009
           "detection/glare/image013.jpg": 1, "detection/shadows/image013.jpg": 1,
           "detection/high_version/image004.jpg": 1, "detection/brightness/image027.jpg": 3,
           "detection/bright_spots/image023.jpg": 3, "detection/pathological/image017.png": 1,
-          "detection/nominal/image001.jpg": 2, "detection/nominal/image003.jpg": 2}
+          "detection/nominal/image001.jpg": 2, "detection/nominal/image003.jpg": 2,
+          "detection/blurred/image025.jpg": 2}
 
 
 @pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
