@@ -432,9 +432,10 @@ def test_opencl_call_failing_mid_run_falls_back(caplog, monkeypatch):
 
 def test_explicit_opencl_backend_failing_raises_a_typed_error():
     r = qrreader.Reader(backend="opencl")
-    r._backend = FlakyBackend(r._backend, fail_at=2)
+    flaky = r._backend = FlakyBackend(r._backend, fail_at=10 ** 9)
     (text, img), (_, img2) = frames(2)
     assert [c.text for c in r.decode(img)] == [text]
+    flaky.fail_at = flaky.calls + 1          # from the next frame's first pass on
     with pytest.raises(qrreader.BackendError, match="injected"):
         r.decode(img2)
     assert r.backend_name == "opencl"     # no silent switch when OpenCL was asked for
