@@ -11,8 +11,9 @@
 // Columns are read from cols_src at x * cols_line + y * cols_step (the image itself: line 1, step width);
 // contiguous lines (rows) skip equal pixels eight at a time.
 // threshold_cols_scan (CPU devices) fuses the column threshold with the column scan: 8 columns per
-// work-item with int8 vectors, walking down the rows; a pixel that differs from the one above ends a run of
-// its column (one 64-bit test per row finds them), so the columns are never read again.
+// int8 vector, walking down the rows; a pixel that differs from the one above ends a run of
+// its column (one 64-bit test per row finds them), so the columns are never read again. It also writes the
+// dark image packed 8 px a byte, which row_scan_bits then scans 64 px a word.
 // Hits are compacted into one buffer through an atomic counter (reset by box_rows): (line id, pos2, total
 // width, pol), line id = y for rows and height + x for columns. Each work-item keeps its first max_hits; the
 // host sorts by (line id, pos2) and keeps the first max_hits of each line, as the NumPy reference does.
@@ -130,13 +131,76 @@ __kernel void finder_scan(__global const uchar *dark, __global const uchar *cols
     }
 }
 
+// eight 0/1 bytes -> one byte, lane k in bit k
+inline uchar pack8(const uchar8 d)
+{
+#ifdef __ENDIAN_LITTLE__
+    return (uchar)((as_ulong(d) * 0x0102040810204080UL) >> 56);   // byte k lands on bit 56 + k
+#else
+    return (uchar)(d.s0 | (d.s1 << 1) | (d.s2 << 2) | (d.s3 << 3) | (d.s4 << 4) | (d.s5 << 5) | (d.s6 << 6)
+                   | (d.s7 << 7));
+#endif
+}
+
+// Row scan of CPU devices on the packed rows that threshold_cols_scan writes (bit x % 64 of word x / 64 of a
+// row is pixel x; bits past the width are garbage and masked): the run boundaries of 64 pixels come from one
+// shift and xor, and are visited lowest first; the same hits as finder_scan's row scan.
+__kernel void row_scan_bits(__global const ulong *bits, const int width, const int height, const int words,
+                            const int tol1, const int tolc, const int max_hits,
+                            __global int *counter, __global int4 *hits, const int capacity)
+{
+    const int y = get_global_id(0);
+    if (y >= height) return;
+    __global const ulong *row = bits + (size_t)y * words;
+    int l0 = 0, l1 = 0, l2 = 0, l3 = 0, l4 = 0, nruns = 0, found = 0;
+    ulong prev = row[0] & 1UL;          // "bit -1" = bit 0: no boundary at 0
+    int cur = (int)prev;                // colour of the current run
+    int run_start = 0;
+    for (int k = 0; k <= words; ++k) {
+        ulong t;
+        int base;
+        if (k < words) {
+#ifdef __ENDIAN_LITTLE__
+            const ulong x = row[k];
+#else
+            const ulong x = as_ulong(as_uchar8(row[k]).s76543210);   // byte k of memory: bits 8k..8k+7
+#endif
+            t = x ^ ((x << 1) | prev);      // bit b: pixel 64 k + b differs from the one before
+            prev = x >> 63;
+            base = 64 * k;
+            const int n = width - base;
+            if (n < 64) t &= (1UL << n) - 1UL;
+        } else {                            // the line's end: a boundary at width
+            t = 1UL;
+            base = width;
+        }
+        while (t != 0UL) {
+            const int b = (int)popcount((t & (~t + 1UL)) - 1UL);   // the lowest set bit
+            t &= t - 1UL;
+            const int i = base + b;
+            // the run [run_start, i) of colour cur has ended
+            l0 = l1; l1 = l2; l2 = l3; l3 = l4; l4 = i - run_start;
+            if (++nruns >= 5) {
+                const int tt = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
+                if (tt && found < max_hits) {
+                    emit_hit(counter, hits, capacity, y, 2 * (run_start - l3) - l2, tt, 1 - cur);
+                    ++found;
+                }
+            }
+            cur ^= 1;
+            run_start = i;
+        }
+    }
+}
+
 #ifndef QR_CPU_VECS
 #define QR_CPU_VECS 2      // int8 vectors per work-item of threshold_cols_scan: 8 * QR_CPU_VECS columns
 #endif
 #define QR_NC (8 * QR_CPU_VECS)
 
 __kernel void threshold_cols_scan(__global const uchar *grey, __global const ushort *rowsum,
-                                  __global uchar *dark, const int width, const int height,
+                                  __global uchar *dark, __global uchar *bits, const int row_bytes,
+                                  const int width, const int height,
                                   const int radius, const int c, const int tol1, const int tolc,
                                   const int max_hits, __global int *counter, __global int4 *hits,
                                   const int capacity)
@@ -148,6 +212,13 @@ __kernel void threshold_cols_scan(__global const uchar *grey, __global const ush
             threshold_column(grey, rowsum, dark, width, height, radius, c, x, 0, height);
             scan_segment(dark + x, width, height, 0, height, height + x, tol1, tolc, max_hits, counter, hits,
                          capacity);
+        }
+        for (int y = 0; y < height; ++y) {     // and its bytes of the packed rows
+            for (int x = x0; x < width; x += 8) {
+                uint b = 0;
+                for (int k = 0; k < 8 && x + k < width; ++k) b |= (uint)dark[(size_t)y * width + x + k] << k;
+                bits[(size_t)y * row_bytes + (x >> 3)] = (uchar)b;
+            }
         }
         return;
     }
@@ -183,6 +254,7 @@ __kernel void threshold_cols_scan(__global const uchar *grey, __global const ush
                 const int8 g = convert_int8(vload8(0, grey + i + 8 * v));
                 d[v] = convert_uchar8(-((g + c) * (rows * cols[v]) < sum[v]));
                 vstore8(d[v], 0, dark + i + 8 * v);
+                bits[(size_t)y * row_bytes + (x0 >> 3) + v] = pack8(d[v]);
                 if (add < height) sum[v] += convert_int8(vload8(0, rowsum + (size_t)add * width + x0 + 8 * v));
                 if (sub >= 0) sum[v] -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0 + 8 * v));
             }
