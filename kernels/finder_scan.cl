@@ -1,4 +1,6 @@
-// Finder-pattern line scan (stage 2): rows and columns in one launch. Runs are measured on the fly; whenever
+// Finder-pattern line scan (stage 2): rows and columns in one launch. Two forms of it: finder_scan on the
+// dark image, one byte a pixel (GPUs), and scan_bits on it packed 64 px a word (CPUs), which
+// threshold_cols_pack writes beside the dark image. Runs are measured on the fly; whenever
 // a run ends the last five runs are tested for 1:1:3:1:1 in integers (see src/qrreader/scan.py, the NumPy
 // reference that computes the same hits). Both polarities in one pass: pol = 0 when the window starts dark,
 // 1 when it starts light.
@@ -10,10 +12,11 @@
 // One segment per line (seg >= n) is the plain sequential scan (CPUs).
 // Columns are read from cols_src at x * cols_line + y * cols_step (the image itself: line 1, step width);
 // contiguous lines (rows) skip equal pixels eight at a time.
-// threshold_cols_scan (CPU devices) fuses the column threshold with the column scan: 8 columns per
-// int8 vector, walking down the rows; a pixel that differs from the one above ends a run of
-// its column (one 64-bit test per row finds them), so the columns are never read again. It also writes the
-// dark image packed 8 px a byte, which row_scan_bits then scans 64 px a word.
+// threshold_cols_pack (CPU devices): the column threshold, 16 columns a work-item in int8 vectors walking
+// down the rows, writes the dark image, its rows packed 8 px a byte and its columns 64 rows a word; on
+// those scan_bits finds each line's run boundaries 64 px at a time (one shift and xor), visiting them lowest
+// first. (Measured on the 2-core dev VM, 1080p: the threshold + column scan fused, then a byte-wise row
+// scan, 4.2-4.9 ms of kernels; packed rows 3.8-4.4; packed rows and columns 3.6-3.9.)
 // Hits are compacted into one buffer through an atomic counter (reset by box_rows): (line id, pos2, total
 // width, pol), line id = y for rows and height + x for columns. Each work-item keeps its first max_hits; the
 // host sorts by (line id, pos2) and keeps the first max_hits of each line, as the NumPy reference does.
@@ -142,16 +145,23 @@ inline uchar pack8(const uchar8 d)
 #endif
 }
 
-// Row scan of CPU devices on the packed rows that threshold_cols_scan writes (bit x % 64 of word x / 64 of a
-// row is pixel x; bits past the width are garbage and masked): the run boundaries of 64 pixels come from one
-// shift and xor, and are visited lowest first; the same hits as finder_scan's row scan.
-__kernel void row_scan_bits(__global const ulong *bits, const int width, const int height, const int words,
-                            const int tol1, const int tolc, const int max_hits,
-                            __global int *counter, __global int4 *hits, const int capacity)
+// Finder scan of CPU devices on the packed lines that threshold_cols_pack writes, rows then columns in one
+// launch (bit p % 64 of word p / 64 of a line is its pixel p; bits past the line's end are garbage and
+// masked): the run boundaries of 64 pixels come from one shift and xor and are visited lowest first; the
+// same hits as finder_scan.
+__kernel void scan_bits(__global const ulong *row_bits, __global const ulong *col_bits, const int width,
+                        const int height, const int row_words, const int col_words,
+                        const int tol1, const int tolc, const int max_hits,
+                        __global int *counter, __global int4 *hits, const int capacity)
 {
-    const int y = get_global_id(0);
-    if (y >= height) return;
-    __global const ulong *row = bits + (size_t)y * words;
+    const int gid = get_global_id(0);
+    if (gid >= height + width) return;
+    const int is_row = gid < height;
+    const int words = is_row ? row_words : col_words;
+    const int n = is_row ? width : height;          // the line's length
+    const int id = gid;                              // line id: y for rows, height + x for columns
+    __global const ulong *row = is_row ? row_bits + (size_t)gid * row_words
+                                       : col_bits + (size_t)(gid - height) * col_words;
     int l0 = 0, l1 = 0, l2 = 0, l3 = 0, l4 = 0, nruns = 0, found = 0;
     ulong prev = row[0] & 1UL;          // "bit -1" = bit 0: no boundary at 0
     int cur = (int)prev;                // colour of the current run
@@ -163,16 +173,17 @@ __kernel void row_scan_bits(__global const ulong *bits, const int width, const i
 #ifdef __ENDIAN_LITTLE__
             const ulong x = row[k];
 #else
-            const ulong x = as_ulong(as_uchar8(row[k]).s76543210);   // byte k of memory: bits 8k..8k+7
+            // rows are packed a byte at a time: byte k of memory holds bits 8k..8k+7 (columns: whole words)
+            const ulong x = is_row ? as_ulong(as_uchar8(row[k]).s76543210) : row[k];
 #endif
             t = x ^ ((x << 1) | prev);      // bit b: pixel 64 k + b differs from the one before
             prev = x >> 63;
             base = 64 * k;
-            const int n = width - base;
-            if (n < 64) t &= (1UL << n) - 1UL;
-        } else {                            // the line's end: a boundary at width
+            const int left = n - base;
+            if (left < 64) t &= (1UL << left) - 1UL;
+        } else {                            // the line's end: a boundary at n
             t = 1UL;
-            base = width;
+            base = n;
         }
         while (t != 0UL) {
             const int b = (int)popcount((t & (~t + 1UL)) - 1UL);   // the lowest set bit
@@ -183,7 +194,7 @@ __kernel void row_scan_bits(__global const ulong *bits, const int width, const i
             if (++nruns >= 5) {
                 const int tt = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
                 if (tt && found < max_hits) {
-                    emit_hit(counter, hits, capacity, y, 2 * (run_start - l3) - l2, tt, 1 - cur);
+                    emit_hit(counter, hits, capacity, id, 2 * (run_start - l3) - l2, tt, 1 - cur);
                     ++found;
                 }
             }
@@ -194,42 +205,45 @@ __kernel void row_scan_bits(__global const ulong *bits, const int width, const i
 }
 
 #ifndef QR_CPU_VECS
-#define QR_CPU_VECS 2      // int8 vectors per work-item of threshold_cols_scan: 8 * QR_CPU_VECS columns
+#define QR_CPU_VECS 2      // int8 vectors per work-item of threshold_cols_pack: 8 * QR_CPU_VECS columns
+                           // (4 or 8: 10-50 % slower, more partial cache-line writes per pass)
 #endif
 #define QR_NC (8 * QR_CPU_VECS)
 
-__kernel void threshold_cols_scan(__global const uchar *grey, __global const ushort *rowsum,
-                                  __global uchar *dark, __global uchar *bits, const int row_bytes,
-                                  const int width, const int height,
-                                  const int radius, const int c, const int tol1, const int tolc,
-                                  const int max_hits, __global int *counter, __global int4 *hits,
-                                  const int capacity)
+__kernel void threshold_cols_pack(__global const uchar *grey, __global const ushort *rowsum,
+                                  __global uchar *dark, __global uchar *row_bits, const int row_bytes,
+                                  __global ulong *col_bits, const int col_words,
+                                  const int width, const int height, const int radius, const int c)
 {
     const int x0 = QR_NC * get_global_id(0);
     if (x0 >= width) return;
-    if (x0 + QR_NC > width) {                  // the last, partial group of columns: threshold, then scan
+    if (x0 + QR_NC > width) {                  // the last, partial group of columns: threshold, then pack
         for (int x = x0; x < width; ++x) {
             threshold_column(grey, rowsum, dark, width, height, radius, c, x, 0, height);
-            scan_segment(dark + x, width, height, 0, height, height + x, tol1, tolc, max_hits, counter, hits,
-                         capacity);
+            for (int j = 0; j < col_words; ++j) {
+                ulong b = 0;
+                for (int k = 0; k < 64 && 64 * j + k < height; ++k)
+                    b |= (ulong)dark[(size_t)(64 * j + k) * width + x] << k;
+                col_bits[(size_t)x * col_words + j] = b;
+            }
         }
-        for (int y = 0; y < height; ++y) {     // and its bytes of the packed rows
+        for (int y = 0; y < height; ++y) {
             for (int x = x0; x < width; x += 8) {
                 uint b = 0;
                 for (int k = 0; k < 8 && x + k < width; ++k) b |= (uint)dark[(size_t)y * width + x + k] << k;
-                bits[(size_t)y * row_bytes + (x >> 3)] = (uchar)b;
+                row_bits[(size_t)y * row_bytes + (x >> 3)] = (uchar)b;
             }
         }
         return;
     }
     int8 cols[QR_CPU_VECS], sum[QR_CPU_VECS];
-    uchar8 prev[QR_CPU_VECS], d[QR_CPU_VECS];
+    ulong4 cb[2 * QR_CPU_VECS];                // 64 rows of each column, bit y % 64 = row y (ulong4: AVX2)
 #pragma unroll
     for (int v = 0; v < QR_CPU_VECS; ++v) {
         const int8 xs = x0 + 8 * v + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
         cols[v] = min(xs + radius, width - 1) - max(xs - radius, 0) + 1;
         sum[v] = 0;
-        prev[v] = (uchar8)0;
+        cb[2 * v] = cb[2 * v + 1] = (ulong4)0;
     }
     const int hi = min(radius, height - 1);
     for (int y = 0; y <= hi; ++y) {
@@ -237,71 +251,31 @@ __kernel void threshold_cols_scan(__global const uchar *grey, __global const ush
         for (int v = 0; v < QR_CPU_VECS; ++v)
             sum[v] += convert_int8(vload8(0, rowsum + (size_t)y * width + x0 + 8 * v));
     }
-    // run state per column: the last four run lengths, the current run's start, runs so far, hits so far
-    int L1[QR_NC], L2[QR_NC], L3[QR_NC], L4[QR_NC], start[QR_NC], nruns[QR_NC], found[QR_NC];
-    for (int k = 0; k < QR_NC; ++k) {
-        L1[k] = L2[k] = L3[k] = L4[k] = 0;
-        start[k] = 0; nruns[k] = 0; found[k] = 0;
-    }
-    for (int y = 0; y <= height; ++y) {
-        if (y < height) {
-            const int rows = min(y + radius, height - 1) - max(y - radius, 0) + 1;
-            const size_t i = (size_t)y * width + x0;
-            const int add = y + radius + 1;
-            const int sub = y - radius;
-#pragma unroll
-            for (int v = 0; v < QR_CPU_VECS; ++v) {
-                const int8 g = convert_int8(vload8(0, grey + i + 8 * v));
-                d[v] = convert_uchar8(-((g + c) * (rows * cols[v]) < sum[v]));
-                vstore8(d[v], 0, dark + i + 8 * v);
-                bits[(size_t)y * row_bytes + (x0 >> 3) + v] = pack8(d[v]);
-                if (add < height) sum[v] += convert_int8(vload8(0, rowsum + (size_t)add * width + x0 + 8 * v));
-                if (sub >= 0) sum[v] -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0 + 8 * v));
-            }
-            if (y == 0) {
-#pragma unroll
-                for (int v = 0; v < QR_CPU_VECS; ++v) prev[v] = d[v];
-                continue;
-            }
-        } else {
-#pragma unroll
-            for (int v = 0; v < QR_CPU_VECS; ++v) d[v] = prev[v] ^ (uchar8)1;   // the end of every column
-        }
+    for (int y = 0; y < height; ++y) {
+        const int rows = min(y + radius, height - 1) - max(y - radius, 0) + 1;
+        const size_t i = (size_t)y * width + x0;
+        const int add = y + radius + 1;
+        const int sub = y - radius;
+        const ulong4 shift = (ulong4)(ulong)(y & 63);
 #pragma unroll
         for (int v = 0; v < QR_CPU_VECS; ++v) {
-            // lanes whose pixel differs from the one above: one bit (bit 0 of the lane's byte) each
-#ifdef __ENDIAN_LITTLE__
-            ulong x = as_ulong(d[v] ^ prev[v]);
-            const ulong dv = as_ulong(d[v]);
-            while (x != 0) {
-                const int bit = (int)popcount((x & (~x + 1UL)) - 1UL);     // lowest set bit = lowest lane
-                const int k = 8 * v + (bit >> 3);
-                x &= x - 1UL;
-                const int pol = (int)((dv >> bit) & 1UL);
-#else
-            uchar ch[8], dc[8];
-            vstore8(d[v] ^ prev[v], 0, ch);
-            vstore8(d[v], 0, dc);
-            for (int kk = 0; kk < 8; ++kk) {
-                if (!ch[kk]) continue;
-                const int k = 8 * v + kk;
-                const int pol = dc[kk];
-#endif
-                // the run [start, y) of column x0 + k has ended; it had the old colour 1 - d, and so has the
-                // oldest of the five: pol = d
-                const int l4 = y - start[k];
-                const int l0 = L1[k], l1 = L2[k], l2 = L3[k], l3 = L4[k];
-                L1[k] = l1; L2[k] = l2; L3[k] = l3; L4[k] = l4;
-                if (++nruns[k] >= 5) {
-                    const int t = finder_test(l0, l1, l2, l3, l4, tol1, tolc);
-                    if (t && found[k] < max_hits) {
-                        emit_hit(counter, hits, capacity, height + x0 + k, 2 * (start[k] - l3) - l2, t, pol);
-                        ++found[k];
-                    }
-                }
-                start[k] = y;
+            const int8 g = convert_int8(vload8(0, grey + i + 8 * v));
+            const uchar8 d = convert_uchar8(-((g + c) * (rows * cols[v]) < sum[v]));
+            vstore8(d, 0, dark + i + 8 * v);
+            row_bits[(size_t)y * row_bytes + (x0 >> 3) + v] = pack8(d);
+            cb[2 * v] |= convert_ulong4(d.lo) << shift;
+            cb[2 * v + 1] |= convert_ulong4(d.hi) << shift;
+            if (add < height) sum[v] += convert_int8(vload8(0, rowsum + (size_t)add * width + x0 + 8 * v));
+            if (sub >= 0) sum[v] -= convert_int8(vload8(0, rowsum + (size_t)sub * width + x0 + 8 * v));
+        }
+        if ((y & 63) == 63 || y == height - 1) {
+#pragma unroll
+            for (int v = 0; v < 2 * QR_CPU_VECS; ++v) {
+                ulong w4[4];
+                vstore4(cb[v], 0, w4);
+                for (int k = 0; k < 4; ++k) col_bits[(size_t)(x0 + 4 * v + k) * col_words + (y >> 6)] = w4[k];
+                cb[v] = (ulong4)0;
             }
-            prev[v] = d[v];
         }
     }
 }

@@ -5,8 +5,8 @@
 //                    src/qrreader/threshold.py.
 // Each line can be cut into segments of seglen pixels, one work-item per segment (GPUs want many work-items;
 // a segment starts with the window sum at its first pixel). seglen >= the line length: one work-item per line.
-// CPU devices use threshold_cols_scan (kernels/finder_scan.cl) instead of threshold_cols: 8 columns per
-// work-item with int8 vectors, the column finder scan fused in.
+// CPU devices use threshold_cols_pack (kernels/finder_scan.cl) instead of threshold_cols: 16 columns per
+// work-item with int8 vectors, writing the packed lines that its scan_bits scans.
 
 __kernel void box_rows(__global const uchar *grey, __global ushort *rowsum,
                        const int width, const int height, const int radius, const int seglen,

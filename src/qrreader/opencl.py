@@ -84,7 +84,7 @@ LAYOUTS = ("cpu", "gpu")
 GPU_SEGMENTS = {"rows": 128, "cols": 64, "scan_rows": 128, "scan_cols": 64}   # pixels per work-item
 GPU_LOCAL = 64
 MAX_SHAPES = 3     # frame sizes whose buffers are kept
-CPU_COLUMNS = 16   # columns per work-item of threshold_cols_scan (8 * QR_CPU_VECS in kernels/finder_scan.cl)
+CPU_COLUMNS = 16   # columns per work-item of threshold_cols_pack (8 * QR_CPU_VECS in kernels/finder_scan.cl)
 CPU_LOCAL = (1, 8, 8)   # rows, columns, scan. PoCL: without a local size it may put a whole launch
                         # into one work-group (one thread)
 
@@ -101,9 +101,9 @@ class OpenCLBackend:
     """Stages 1-2 on an OpenCL device. Two launch layouts of the same kernels, bit-identical results:
 
     - "cpu" (CPU devices, e.g. PoCL): one work-item per row for the row sums, 16 columns per work-item with
-      int8 vectors for the column threshold with the column scan fused in (it also writes the dark image
-      packed 8 px a byte), one work-item per row for the row scan on the packed rows (64 px a word: the run
-      boundaries from one shift and xor; 1.1-1.5 -> 0.5-0.7 ms at 1080p on the 2-core dev VM). Device buffers are
+      int8 vectors for the column threshold (it writes the dark image, and its rows and columns packed 64 px
+      a word), one work-item per line for the finder scan of the packed lines (the run boundaries of 64 px
+      from one shift and xor). Device buffers are
       allocated in host memory (ALLOC_HOST_PTR) and read through mappings: no copies besides the one into
       the returned dark image.
     - "gpu": lines cut into segments (GPU_SEGMENTS pixels) for many work-items, columns read in place
@@ -137,8 +137,8 @@ class OpenCLBackend:
         self.program = self._build()
         self._k_rows = self.program.box_rows
         self._k_cols = self.program.threshold_cols
-        self._k_cols_scan = self.program.threshold_cols_scan
-        self._k_rows_bits = self.program.row_scan_bits
+        self._k_cols_pack = self.program.threshold_cols_pack
+        self._k_scan_bits = self.program.scan_bits
         self.cpu_local = CPU_LOCAL
         # CPU layout: the input frame and the returned dark image are wrapped as USE_HOST_PTR buffers
         self.zero_copy_input = self.zero_copy_output = layout == "cpu"
@@ -194,9 +194,10 @@ class OpenCLBackend:
             b.d_rowsum = cl.Buffer(self.ctx, mf.READ_WRITE, 2 * h * w)
             b.d_dark = cl.Buffer(self.ctx, mf.READ_WRITE | host, h * w)
             b.d_counter = cl.Buffer(self.ctx, mf.READ_WRITE | host, 4)
-            if self.layout == "cpu":     # the dark image packed 8 px a byte, rows of whole 64-bit words
-                b.words = -(-w // 64)
+            if self.layout == "cpu":     # the dark image packed 64 px a word: rows, and columns
+                b.words, b.col_words = -(-w // 64), -(-h // 64)
                 b.d_bits = cl.Buffer(self.ctx, mf.READ_WRITE, 8 * b.words * h)
+                b.d_col_bits = cl.Buffer(self.ctx, mf.READ_WRITE, 8 * b.col_words * w)
             if self.layout == "gpu":
                 b.h_grey = self._host_array(b, (h, w), np.uint8)
                 b.h_dark = self._host_array(b, (h, w), np.uint8)
@@ -234,17 +235,13 @@ class OpenCLBackend:
             if rows_and_threshold:
                 ev.append(self._k_rows(q, self._global(h, lr), self._local(lr), d_grey, b.d_rowsum,
                                        i32(w), i32(h), i32(r), i32(w), b.d_counter))
-                ev.append(self._k_cols_scan(q, self._global(-(-w // CPU_COLUMNS), lc), self._local(lc), d_grey, b.d_rowsum,
-                                            d_dark, b.d_bits, i32(8 * b.words), i32(w), i32(h), i32(r), i32(c),
-                                            i32(tol1), i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
-                # the rows from the packed image the column kernel wrote: 64 px a word
-                ev.append(self._k_rows_bits(q, self._global(h, ls), self._local(ls), b.d_bits, i32(w), i32(h),
-                                            i32(b.words), i32(tol1), i32(tolc), mh, b.d_counter, b.d_hits,
-                                            i32(b.capacity)))
-            else:       # a rescan after an overflow: rows and columns again, from the dark image
-                ev.append(self._k_scan(q, self._global(h + w, ls), self._local(ls), d_dark, d_dark, i32(w),
-                                       i32(h), i32(1), i32(w), i32(w), i32(h), i32(1), i32(1), i32(tol1),
-                                       i32(tolc), mh, b.d_counter, b.d_hits, i32(b.capacity)))
+                ev.append(self._k_cols_pack(q, self._global(-(-w // CPU_COLUMNS), lc), self._local(lc), d_grey,
+                                            b.d_rowsum, d_dark, b.d_bits, i32(8 * b.words), b.d_col_bits,
+                                            i32(b.col_words), i32(w), i32(h), i32(r), i32(c)))
+            # rows and columns from the packed lines the column kernel wrote (again after an overflow)
+            ev.append(self._k_scan_bits(q, self._global(h + w, ls), self._local(ls), b.d_bits, b.d_col_bits,
+                                        i32(w), i32(h), i32(b.words), i32(b.col_words), i32(tol1), i32(tolc),
+                                        mh, b.d_counter, b.d_hits, i32(b.capacity)))
         else:
             s = self.segments
             loc = GPU_LOCAL

@@ -163,8 +163,8 @@ def _grey_images():
     rng = np.random.default_rng(11)
     out = [(rng.integers(0, 2, s, dtype=np.uint8) * 200 + 20).astype(np.uint8)
            for s in [(1, 1), (1, 100), (100, 1), (7, 3), (13, 9), (97, 131), (64, 64), (33, 250),
-                     # widths either side of the CPU row scan's 64-pixel words and 16-column groups
-                     (5, 63), (5, 65), (6, 127), (6, 128), (6, 129), (4, 200)]]
+                     # widths and heights either side of the CPU scan's 64-pixel words and 16-column groups
+                     (5, 63), (5, 65), (6, 127), (6, 128), (6, 129), (4, 200), (63, 17), (65, 33), (129, 48)]]
     out.append(render("layouts", scale=3, border=2))
     return out
 
