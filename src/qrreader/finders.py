@@ -104,11 +104,13 @@ def cluster_hits(h: Hits) -> Clusters:
     skey = key[order]
     a_list, b_list = [], []
     tol2 = np.maximum(2, (2 * width) // 7)              # one module, in half pixels
+    stol2 = tol2[order]
     for dl in (1, 2):
-        lo_key = key + dl * span - tol2
-        hi_key = key + dl * span + tol2
-        lo = np.searchsorted(skey, lo_key, side="left")
-        hi = np.searchsorted(skey, hi_key, side="right")
+        # searched in sorted order (nearly sorted needles: several times faster), results by hit
+        lo = np.empty(n, np.int64)
+        hi = np.empty(n, np.int64)
+        lo[order] = np.searchsorted(skey, skey + (dl * span) - stol2, side="left")
+        hi[order] = np.searchsorted(skey, skey + (dl * span) + stol2, side="right")
         has = hi > lo
         i = np.nonzero(has)[0]
         j = order[lo[has]]                              # nearest-left candidate in the next line(s)
@@ -120,7 +122,9 @@ def cluster_hits(h: Hits) -> Clusters:
     a = np.concatenate(a_list)
     b = np.concatenate(b_list)
     lab = _connected_labels(n, a, b)
-    _, lab = np.unique(lab, return_inverse=True)
+    present = np.zeros(n, bool)                         # labels -> 0..k-1 in order (np.unique's inverse)
+    present[lab] = True
+    lab = (np.cumsum(present) - 1)[lab]
     k = lab.max() + 1
     cnt = np.bincount(lab, minlength=k).astype(np.float64)
     along = np.bincount(lab, pos2 * 0.5, minlength=k) / cnt
