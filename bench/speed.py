@@ -320,7 +320,8 @@ def tables(frames, readers, summ, stages, args, env) -> str:
                  f"{args.stage_repeat} extra runs; ms)\n")
         L.append("All columns summed over the passes. threshold_scan = the backend call as the reader times it; "
                  "inside it for OpenCL: upload (event time), kernels (event times; rows = row sums, cols = column "
-                 "threshold (CPU layout: with the column scan fused in), scan = finder scan), readback = host time "
+                 "threshold (CPU layout: it also packs the lines 64 px a word), scan = finder scan (CPU layout: of the "
+                 "packed rows and columns)), readback = host time "
                  "from the counter being ready to the dark image and hits copied out, host = sorting/splitting the "
                  "hits; for NumPy: threshold + scan. finders = clustering + triplets; corners_decode = corners, "
                  "crops and ZBar. FPs / triplets: of the first pass.\n")
