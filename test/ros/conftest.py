@@ -90,6 +90,27 @@ class NodeProcess:
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"qrreader node {ns} did not connect:\n{self.log()}")
             time.sleep(0.05)
+        self._warm_up(compressed, deadline)
+
+    def _warm_up(self, compressed: bool, deadline: float):
+        """Blank frames until one is answered: the connection counts on this side can be ahead of the
+        node's, whose lazy processing skips frames while it sees no subscriber (a clean clone's first
+        run lost the first compressed test frame so)."""
+        import cv2
+        from sensor_msgs.msg import CompressedImage, Image
+        blank = np.full((64, 64), 255, np.uint8)
+        k = 0
+        while True:
+            k += 1
+            if compressed:
+                msg = CompressedImage(format="png", data=cv2.imencode(".png", blank)[1].tobytes())
+            else:
+                msg = Image(height=64, width=64, encoding="mono8", step=64, data=blank.tobytes())
+            msg.header.stamp = rospy.Time(900_000 + k)        # apart from the tests' stamps
+            if self.send(msg, timeout=0.5) is not None:
+                return
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"qrreader node {self.ns} answered no frame:\n{self.log()}")
 
     def _on_array(self, msg):
         with self._cond:
