@@ -190,9 +190,17 @@ class Reader:
             # the zxing sets, and a 4K frame of texture 4 -> 3 passes, 108-196 -> 62-77 ms)
             f = 1 if want <= MAX_WINDOW else int(np.ceil(want / (0.8 * MAX_WINDOW)))
             plan.append((f, check_odd(want // f), self.C))
+        small = h * w <= UPSAMPLE_MAX_PIXELS
+        if found and small and self.window is None and not plan:
+            # a small frame's other codes are likely of the size of those read: a window fitted to their
+            # module when this one does not suit it (nominal/image003 of the BoofCV dev half: two 3 px
+            # codes side by side, the second's finders lost to the 33 px window; +1 there, nothing lost
+            # there or on the zxing sets)
+            fitc = check_odd(int(round(6 * float(np.median([c.module_size for c in found])))))
+            if not 0.6 * window <= fitc <= 1.6 * window:
+                plan.append((1, fitc, self.C))
         if left >= 1 and self.C >= 4:
             plan.append((1, window, self.C // 2))
-        small = h * w <= UPSAMPLE_MAX_PIXELS
         if (left >= 1 or found) and small and self.window is None:
             # a small frame's codes have small modules: runs of 2-4 px hold the 1:1:3:1:1 ratio only
             # roughly; interpolated to twice the size their widths come out to half a pixel. Also

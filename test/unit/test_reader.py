@@ -233,3 +233,20 @@ def test_extra_pass_regions_are_disjoint_boxes_around_far_apart_left_overs():
     # patterns everywhere: the whole frame
     grid = [(float(x), float(y), 8.0, False) for x in range(200, 3840, 600) for y in range(200, 2160, 500)]
     assert _roi(grid, h, w, 30) is None
+
+
+def test_small_frame_that_read_a_code_tries_a_window_fitted_to_its_module(numpy_reader, monkeypatch):
+    from qrreader import reader as rd
+    windows = []
+    orig = rd.Reader._pass
+
+    def spy(self, grey, scale, window, *a, **k):
+        windows.append((scale, window))
+        return orig(self, grey, scale, window, *a, **k)
+    monkeypatch.setattr(rd.Reader, "_pass", spy)
+    code = render("fitted window", scale=3, border=4)          # 3 px modules: a 6 * 3 = 19 px window
+    frame = np.full((300, 400), 255, np.uint8)
+    frame[20:20 + code.shape[0], 30:30 + code.shape[1]] = code
+    assert [c.text for c in numpy_reader.decode(frame)] == ["fitted window"]
+    assert windows[0] == (1, 33)                                 # the automatic window first
+    assert (1, 19) in windows[1:]
