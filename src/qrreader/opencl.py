@@ -83,7 +83,9 @@ LAYOUT_ENV = "QRREADER_OPENCL_LAYOUT"
 LAYOUTS = ("cpu", "gpu")
 GPU_SEGMENTS = {"rows": 128, "cols": 64, "scan_rows": 128, "scan_cols": 64}   # pixels per work-item
 GPU_LOCAL = 64
-MAX_SHAPES = 3     # frame sizes whose buffers are kept
+MAX_SHAPES = 6     # frame sizes whose buffers are kept: a stream uses up to five (the frame, the scaled-down
+                   # one, extra-pass boxes of two sizes, the 2x frame); with 3, a 4K stream reallocated
+                   # a set of buffers on most frames
 CPU_COLUMNS = 16   # columns per work-item of threshold_cols_pack (8 * QR_CPU_VECS in kernels/finder_scan.cl)
 CPU_LOCAL = (1, 8, 8)   # rows, columns, scan. PoCL: without a local size it may put a whole launch
                         # into one work-group (one thread)

@@ -215,3 +215,26 @@ def test_opencl_buffers_are_reused_and_results_owned_by_the_caller(opencl_reader
     assert np.array_equal(d_a, keep)        # the earlier result was not overwritten
     t = be.last_timing
     assert {"k_rows_ms", "k_cols_ms", "k_scan_ms", "kernels_ms", "upload_ms"} <= set(t)
+
+
+def test_a_stream_of_4k_frames_allocates_no_buffers_after_the_first(monkeypatch):
+    """The frame, its scaled-down pass and the extra passes' boxes of two sizes: every size keeps its
+    buffers (the generated 4K texture frame makes four boxes; with three sizes kept, most frames
+    allocated a set anew)."""
+    import sys
+    from pathlib import Path
+    import qrreader
+    from qrreader import opencl
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from synth import make_frame
+    frame = make_frame(3840, 2160, 0, 0).grey
+    r = qrreader.Reader(backend="opencl")
+    r.decode(frame)
+    sizes = set(r._backend._sets)
+    assert len(sizes) >= 4, sizes
+    made = []
+    orig = opencl._FrameBuffers.__init__
+    monkeypatch.setattr(opencl._FrameBuffers, "__init__", lambda self: made.append(1) or orig(self))
+    r.decode(frame)
+    r.decode(frame)
+    assert made == []
