@@ -526,8 +526,8 @@ def _roi(spots, h: int, w: int, modules: float = ROI_MODULES):
     """Disjoint rectangles (x0, y0, x1, y1) around the left-over finder patterns (x, y, module, ...) out to
     `modules` modules, or None for the whole frame when they would cover more than ROI_MAX_FRACTION of
     it. Each is the box of a group of patterns whose boxes overlap, so that patterns far apart get a
-    rectangle each (a 4K frame of texture with four left-overs in its corners: 2 x 4 Mpx instead of the
-    frame). A box's sides are powers of two (at least ROI_MIN_SIDE) or the frame's, moved inside the
+    rectangle each (bench/synth.py's 4K frame of texture, four left-overs far apart: four boxes, 2.6 Mpx
+    instead of the frame's 8.3). A box's sides are powers of two (at least ROI_MIN_SIDE) or the frame's, moved inside the
     frame rather than cut: the OpenCL backend keeps buffers, and PoCL its compiled work-group variants,
     per image size, so a few sizes only (with sizes on a 64 px grid the node's memory grew 26 % over a
     500-frame soak)."""
