@@ -9,7 +9,7 @@
 // seg pixels (GPUs); the work-item of segment [a, b) reports the hits whose fifth run ends at a boundary in
 // (a, b] (b = n: the line's end). It starts at the fifth run boundary at or before a (found by walking back),
 // so that it knows the five runs before its first boundary, exactly as a scan from the line's start would.
-// One segment per line (seg >= n) is the plain sequential scan (CPUs).
+// One segment per line (seg >= n) is the plain sequential scan (CPU devices use scan_bits instead).
 // Columns are read from cols_src at x * cols_line + y * cols_step (the image itself: line 1, step width);
 // contiguous lines (rows) skip equal pixels eight at a time.
 // threshold_cols_pack (CPU devices): the column threshold, 16 columns a work-item in int8 vectors walking
@@ -237,7 +237,9 @@ __kernel void threshold_cols_pack(__global const uchar *grey, __global const ush
         return;
     }
     int8 cols[QR_CPU_VECS], sum[QR_CPU_VECS];
-    ulong4 cb[2 * QR_CPU_VECS];                // 64 rows of each column, bit y % 64 = row y (ulong4: AVX2)
+    // 64 rows of each column, bit y % 64 = row y; ulong4, not ulong8: with ulong8 (wider than AVX2)
+    // PoCL 'built' a program without kernels
+    ulong4 cb[2 * QR_CPU_VECS];
 #pragma unroll
     for (int v = 0; v < QR_CPU_VECS; ++v) {
         const int8 xs = x0 + 8 * v + (int8)(0, 1, 2, 3, 4, 5, 6, 7);
