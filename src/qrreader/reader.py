@@ -17,6 +17,7 @@ from .image import to_grey
 from .opencl import NumpyBackend, OpenCLBackend
 from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid, transition_rate
 from .result import QRCode
+from .stats import FrameStats
 from .threshold import MAX_WINDOW, auto_window, check_window
 from .zbar import ZBar
 
@@ -102,6 +103,7 @@ class Reader:
         self._templates: dict = {}
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_timing: dict = {}
+        self.last_stats = FrameStats()
         self.last_candidates: list = []
 
     @staticmethod
@@ -217,6 +219,10 @@ class Reader:
             f = max(2, int(round(min(h, w) / 600.0)))
             self._pass(grey, f, check_odd(min(h, w) // f // 6), self.C, found, timing, share=EXTRA_PASS_SHARE)
         self.last_timing = timing
+        self.last_stats = FrameStats(threshold_scan_ms=timing["threshold_scan_ms"], finders_ms=timing["finders_ms"],
+                                     corners_decode_ms=timing["corners_decode_ms"], failures=timing["failures"],
+                                     zbar_calls=timing["zbar_calls"], zbar_px=timing["zbar_px"], codes=len(found),
+                                     candidates=len(self.last_candidates))
         return found
 
     def _pass(self, grey, scale, window, c, found, timing, share, roi=None, first=False):
