@@ -15,7 +15,9 @@ import cv2
 import numpy as np
 
 from .finders import FinderPatterns
+from .geometry import intersect
 from .grouping import Triplet
+from .templates import ALIGNMENT_CELLS, draw_pattern
 
 
 @dataclass
@@ -122,7 +124,7 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
 _RING_STEPS = np.linspace(2.6, 3.4, 9)    # modules out from the centre where the ring's seed is looked for
 
 
-def _ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
+def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     """Outer corners of a finder pattern from its dark ring: the ring's pixels (one connected component,
     found from the centre along the code's u axis, 2.5..3.5 modules out) that reach furthest along the
     four diagonals (-u-v, +u-v, +u+v, -u+v). Perspective keeps these extremes at the corners where a
@@ -189,8 +191,8 @@ def _ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
         # boundary pixel centres lie half a pixel inside the edge
         sides.append((np.array([px, py], np.float64) + 0.5 * nrm[k], np.array([vx, vy], np.float64)))
     rough = list(rough)
-    out = [_intersect(*sides[3], *sides[0]), _intersect(*sides[0], *sides[1]),
-           _intersect(*sides[1], *sides[2]), _intersect(*sides[2], *sides[3])]
+    out = [intersect(*sides[3], *sides[0]), intersect(*sides[0], *sides[1]),
+           intersect(*sides[1], *sides[2]), intersect(*sides[2], *sides[3])]
     if any(o is None or np.hypot(*(o - r)) > max(2.0, 0.7 * m) for o, r in zip(out, rough)):
         return rough, None
     return out, sides
@@ -208,15 +210,6 @@ def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
     if drop[k] <= 0.05:
         return 0.0
     return float(offs[k] + step / 2)
-
-
-def _intersect(p, d, q, e):
-    """Intersection of the lines p + s d and q + t e, or None when (nearly) parallel."""
-    den = d[0] * e[1] - d[1] * e[0]
-    if abs(den) < 1e-6 * (np.hypot(*d) * np.hypot(*e) + 1e-12):
-        return None
-    s = ((q[0] - p[0]) * e[1] - (q[1] - p[1]) * e[0]) / den
-    return p + s * d
 
 
 def snap_size(modules_between_centres: float) -> int:
@@ -242,9 +235,9 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     # each finder's own module size: under perspective the three differ
     uh, vh = u / np.hypot(*u), v / np.hypot(*v)
     m_tl, m_tr, m_bl = (0.5 * float(fp.module_along(i, u) + fp.module_along(i, v)) for i in (tl, tr, bl))
-    ring_tl = _ring_corners(dark, A, m_tl, uh, vh, pol)
-    ring_tr = _ring_corners(dark, B, m_tr, uh, vh, pol)
-    ring_bl = _ring_corners(dark, C, m_bl, uh, vh, pol)
+    ring_tl = ring_corners(dark, A, m_tl, uh, vh, pol)
+    ring_tr = ring_corners(dark, B, m_tr, uh, vh, pol)
+    ring_bl = ring_corners(dark, C, m_bl, uh, vh, pol)
     c_tl = ring_tl[0][0] if ring_tl else _outer_corner(dark, A, A - 3.5 * m_tl * (uh + vh), pol)
     c_tr = ring_tr[0][1] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh - vh), pol)
     c_bl = ring_bl[0][3] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (vh - uh), pol)
@@ -253,11 +246,11 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     p_par = c_tr + c_bl - c_tl
     if ring_tr and ring_tr[1] and ring_bl and ring_bl[1]:
         right, bottom = ring_tr[1][1], ring_bl[1][2]
-        p_edges = _intersect(right[0], right[1], bottom[0], bottom[1])
+        p_edges = intersect(right[0], right[1], bottom[0], bottom[1])
     else:
         tr2 = ring_tr[0][2] if ring_tr else _outer_corner(dark, B, B + 3.5 * m_tr * (uh + vh), pol)
         bl2 = ring_bl[0][2] if ring_bl else _outer_corner(dark, C, C + 3.5 * m_bl * (uh + vh), pol)
-        p_edges = _intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
+        p_edges = intersect(c_tr, tr2 - c_tr, c_bl, bl2 - c_bl)
     use_edges = p_edges is not None and np.hypot(*(p_edges - p_par)) <= 1.0 * n * np.hypot(*mu)
     span = max(2.0, 0.1 * n)
     skip = 7.0 / size          # the part of the border beside the finder pattern does not move the edge
@@ -289,22 +282,6 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     return Quad(corners, size, module, pol, (tl, tr, bl), lambda: others(first))
 
 
-def _alignment_template(m: float, angle: float, pol: int) -> np.ndarray:
-    """Grey picture of an alignment pattern (5x5 modules: dark ring, light ring, dark centre) with a
-    one-module light margin, module size m px, turned by angle (radians)."""
-    k = max(int(round(m * 4)), 1)                  # draw at 4x, then shrink: smooth edges
-    cells = np.ones((7, 7), np.uint8) * 255
-    cells[1:6, 1:6] = 0
-    cells[2:5, 2:5] = 255
-    cells[3, 3] = 0
-    big = cv2.resize(cells, (7 * k, 7 * k), interpolation=cv2.INTER_NEAREST)
-    rot = cv2.getRotationMatrix2D((7 * k / 2, 7 * k / 2), -np.degrees(angle), 1.0)
-    big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
-    side = max(int(round(7 * m)), 7)
-    t = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
-    return 255 - t if pol else t
-
-
 def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
     """zxing's way for version 2 and up: find the bottom-right alignment pattern near where the quad
     puts it (template match within +-4 modules), and take the homography through the three finder
@@ -323,7 +300,7 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
     if m < 1.0:
         return None
     u = quad.corners[1] - quad.corners[0]
-    tmpl = _alignment_template(m, float(np.arctan2(u[1], u[0])), quad.pol)
+    tmpl = draw_pattern(ALIGNMENT_CELLS, m, float(np.arctan2(u[1], u[0])), quad.pol)
     r = int(np.ceil(4 * m + tmpl.shape[0] / 2))
     x0, y0 = int(pred[0]) - r, int(pred[1]) - r
     x1, y1 = int(pred[0]) + r, int(pred[1]) + r
@@ -349,139 +326,3 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
     if not np.all(np.isfinite(corners)):
         return None
     return Quad(corners, n, quad.module, quad.pol, quad.finders, [])
-
-
-def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) -> int | None:
-    """The size of a code counted on its timing patterns: along row 6 between the top-left and the
-    top-right finder, and along column 6 between the top-left and the bottom-left one, the light runs
-    are the two separators and the timing pattern's (n - 17) / 2 light modules, so n = 2 * runs + 13.
-    Counting transitions does not depend on the module size, which the finders' run widths give only to
-    10-20 % on blurred photos (7 % is a version off at v40). module = (the top-left finder's module
-    across the first line, across the second): for the step of ~3 modules from the centres to row 6,
-    which is searched (the row with the most light runs: data rows alternate about half as often).
-    None unless both lines give the same valid size."""
-    tl, tr, bl = (np.asarray(c, np.float64) for c in centres)
-    sizes = []
-    offs = np.arange(2.4, 3.61, 0.2)
-    for far, other, m_across in ((tr, bl, module[0]), (bl, tr, module[1])):
-        d = far - tl
-        length = float(np.hypot(*d))
-        across = other - tl
-        across = across / max(float(np.hypot(*across)), 1e-9)
-        if length < 14 * m_across or m_across < 1.0:
-            return None
-        # from 2.5 modules past one centre to 2.5 before the other: both ends in the finders' dark rings
-        trim = 2.5 * m_across / length
-        spm = max(3.0, 2.0 * m_across)              # samples per module: two per pixel
-        steps = int(np.ceil(length / m_across * spm))
-        s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
-        # all offsets at once: (offsets, steps) points
-        pts = (tl[None, None, :] + s[None, :, None] * d[None, None, :]
-               + (offs * m_across)[:, None, None] * across[None, None, :])
-        if pts.min() < 0 or pts[..., 0].max() > grey.shape[1] - 1 or pts[..., 1].max() > grey.shape[0] - 1:
-            return None
-        pts = pts.astype(np.float32)
-        v = cv2.remap(grey, pts[..., 0], pts[..., 1], cv2.INTER_LINEAR).astype(np.float32)
-        if pol:
-            v = 255.0 - v
-        # light where above the profile's mean over ~4 modules (an alternating pattern's mid-grey)
-        k = max(3, int(round(4 * spm)) | 1)
-        mean = cv2.blur(v, (k, 1), borderType=cv2.BORDER_REPLICATE)
-        light = (v > mean).astype(np.int8)
-        z = np.zeros((len(offs), 1), np.int8)
-        e = np.diff(np.concatenate([z, light, z], axis=1), axis=1)
-        # light runs of at least a third of a module, not touching the ends
-        rs, cs = np.nonzero(e == 1)                 # row-major: each row's starts, then its ends,
-        re_, ce = np.nonzero(e == -1)               # pair up in order
-        good = (ce - cs >= spm / 3.0) & (cs > 0) & (ce < steps)
-        counts = np.bincount(rs[good], minlength=len(offs)).tolist()
-        # the most light runs that two neighbouring offsets agree on: one offset alone is noise, e.g.
-        # one sampling the edge between the timing row and a data row of a sharp code (v2-v4 at 4 px
-        # per module counted 8, 8, 8, 8, 8, 11, 5 across the offsets)
-        pairs = [a for a, b in zip(counts, counts[1:]) if a == b and a > 0]
-        if not pairs:
-            return None
-        sizes.append(2 * max(pairs) + 13)
-    n = sizes[0]
-    if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
-        return None
-    return n
-
-
-def _finder_cells() -> np.ndarray:
-    """A finder pattern's 7x7 modules and a light module around them, 0 dark / 255 light."""
-    cells = np.full((9, 9), 255, np.uint8)
-    cells[1:8, 1:8] = 0
-    cells[2:7, 2:7] = 255
-    cells[3:6, 3:6] = 0
-    return cells
-
-
-def _finder_template(m: float, angle: float, pol: int) -> np.ndarray:
-    """A finder pattern and its light margin (9x9 modules) in grey, module m px, turned by angle: drawn
-    at 4x and shrunk (smooth edges)."""
-    k = max(int(round(m * 4)), 1)
-    big = cv2.resize(_finder_cells(), (9 * k, 9 * k), interpolation=cv2.INTER_NEAREST)
-    rot = cv2.getRotationMatrix2D((9 * k / 2, 9 * k / 2), -np.degrees(angle), 1.0)
-    big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
-    side = max(int(round(9 * m)), 9)
-    tmpl = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
-    return 255 - tmpl if pol else tmpl
-
-
-def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0,
-                templates: dict | None = None):
-    """Where a finder pattern (module m px, turned by angle) best matches the grey image within `radius`
-    modules of `at` (normalised cross-correlation over its 7x7 modules and a 1-module margin), or None
-    when nothing there looks like one (score < 0.5). For a finder placed by geometry, whose real place
-    perspective moves by a few modules. `templates`: a dict that keeps the drawn templates by (m, angle,
-    pol) for later calls (a pair's hypotheses share their angles; drawing was 2/3 of the cost)."""
-    side = max(int(round(9 * m)), 9)
-    r = int(np.ceil(radius * m + side / 2))
-    x0, y0 = int(at[0]) - r, int(at[1]) - r
-    if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0] or 2 * r < side:
-        return None
-    key = (float(m), float(angle), int(pol))
-    tmpl = None if templates is None else templates.get(key)
-    if tmpl is None:
-        tmpl = _finder_template(m, angle, pol)
-        if templates is not None:
-            templates[key] = tmpl
-    res = cv2.matchTemplate(grey[y0:y0 + 2 * r, x0:x0 + 2 * r], tmpl, cv2.TM_CCOEFF_NORMED)
-    _, best, _, loc = cv2.minMaxLoc(res)
-    if best < 0.5:
-        return None
-    return np.array([x0 + loc[0] + side / 2.0, y0 + loc[1] + side / 2.0])
-
-
-FINDER_LIKE_PX = 6.0
-
-
-def finder_like(grey: np.ndarray, dark: np.ndarray, at: np.ndarray, m: float, pol: int) -> bool:
-    """Whether a finder pattern that no code used looks like a real one: its dark ring a clean component
-    of the thresholded image (as the corner search wants it), or the grey image matching the 7x7-module
-    pattern (normalised cross-correlation >= 0.6 within a module of `at`). A code's finder usually has
-    both; texture that holds the 1:1:3:1:1 runs usually neither (bench/synth.py's clutter: 0.03-0.54).
-    The match is made with the module scaled to at most FINDER_LIKE_PX px (a 129 px module: 44 -> 22 ms,
-    the rest is the ring)."""
-    at = np.asarray(at, np.float64)
-    if _ring_corners(dark, at, m, np.array([1.0, 0.0]), np.array([0.0, 1.0]), pol, check_only=True):
-        return True
-    r = int(np.ceil(m + 4.5 * m))                    # a module of search around the 9-module template
-    x0, y0 = int(at[0]) - r, int(at[1]) - r
-    if x0 < 0 or y0 < 0 or x0 + 2 * r > grey.shape[1] or y0 + 2 * r > grey.shape[0]:
-        return False
-    region = grey[y0:y0 + 2 * r, x0:x0 + 2 * r]
-    f = max(1.0, m / FINDER_LIKE_PX)
-    if f > 1.0:
-        n = max(int(round(2 * r / f)), 1)
-        region = cv2.resize(region, (n, n), interpolation=cv2.INTER_AREA)
-    cells = _finder_cells()
-    side = max(int(round(9 * m / f)), 9)
-    if side > region.shape[0]:
-        return False
-    tmpl = cv2.resize(cells, (side, side), interpolation=cv2.INTER_AREA)
-    if pol:
-        tmpl = 255 - tmpl
-    res = cv2.matchTemplate(region, tmpl, cv2.TM_CCOEFF_NORMED)
-    return float(res.max()) >= 0.6

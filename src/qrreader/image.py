@@ -35,3 +35,17 @@ def to_grey(image) -> np.ndarray:
     else:
         grey = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGRA2GRAY)
     return np.ascontiguousarray(grey)
+
+
+def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
+    """A frame whose grey levels span less than min_range (between the 0.5 % and 99.5 % points: a dark
+    or washed-out shot) is stretched to the full range. The threshold offset C is in grey levels, so in
+    a frame with 10 levels of contrast nothing would be dark; ZBar likes the contrast too."""
+    hist = cv2.calcHist([grey], [0], None, [256], [0, 256]).ravel()
+    cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
+    lo = int(np.searchsorted(cdf, 0.005))
+    hi = int(np.searchsorted(cdf, 0.995))
+    if hi - lo >= min_range or hi <= lo:
+        return grey
+    lut = np.clip((np.arange(256) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
+    return cv2.LUT(grey, lut)

@@ -165,17 +165,17 @@ def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_
     return cv2.resize(out, (side * ppm, side * ppm), interpolation=cv2.INTER_NEAREST)
 
 
-def transition_rate(grey: np.ndarray, corners: np.ndarray, size: int) -> float:
-    """How often neighbouring modules differ (0..1), for telling a code from texture before ZBar: the
-    mask makes a code's data look random, so about half its neighbours differ (0.38-0.52 for the codes
-    read on the BoofCV dev half and the zxing sets, measured on the reader's 4 px/module crops), while
-    smooth texture that merely holds three finder-like blobs changes less often (0.24-0.36; the texture
-    triplets of bench/synth.py's 4K frames 0.34-0.36). Each module is the mean of 2x2 samples, dark where
-    below the mean of the 5x5 modules around it (so the polarity does not matter)."""
-    ppm = 2
-    side = size * ppm
-    h = homography(corners, size, ppm, 0)
-    g = cv2.warpPerspective(grey, h, (side, side), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    g = cv2.resize(g, (size, size), interpolation=cv2.INTER_AREA).astype(np.float32)
-    bits = g < cv2.blur(g, (5, 5), borderType=cv2.BORDER_REPLICATE)
-    return 0.5 * float(np.mean(bits[:, 1:] != bits[:, :-1]) + np.mean(bits[1:] != bits[:-1]))
+def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
+    """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
+    "binarized" (the crop adaptively thresholded), "grid" (the module grid sampled, registered on the
+    function patterns and re-rendered clean) or "plaingrid" (the same unregistered). All put the code's
+    corners at the same crop pixels."""
+    if how in ("grid", "plaingrid"):
+        return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid")
+    crop = rectify(grey, corners, size, background=0 if pol else 255)
+    if pol:
+        crop = 255 - crop
+    if how == "binarized":
+        block = 2 * (3 * PX_PER_MODULE) + 1
+        crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
+    return crop

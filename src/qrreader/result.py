@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .geometry import diagonal_intersection
+
 
 @dataclass
 class QRCode:
@@ -27,7 +29,7 @@ class QRCode:
     def __post_init__(self):
         self.corners = np.asarray(self.corners, dtype=np.float64).reshape(4, 2)
         if self.center is None:
-            self.center = _diagonal_intersection(self.corners)
+            self.center = diagonal_intersection(self.corners)
 
     @property
     def version(self) -> int:
@@ -46,13 +48,3 @@ class QRCode:
             "version": self.version,
         }
 
-
-def _diagonal_intersection(c: np.ndarray) -> np.ndarray:
-    """Centre of a quad: intersection of TL-BR and TR-BL (mean of corners when degenerate)."""
-    p, r = c[0], c[2] - c[0]
-    q, s = c[1], c[3] - c[1]
-    den = r[0] * s[1] - r[1] * s[0]
-    if abs(den) < 1e-9:
-        return c.mean(axis=0)
-    t = ((q[0] - p[0]) * s[1] - (q[1] - p[1]) * s[0]) / den
-    return p + t * r

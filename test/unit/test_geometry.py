@@ -162,7 +162,7 @@ def test_timing_size_counts_the_timing_patterns(version, blur, err):
     a v40 two versions off) and with blur; it is never a wrong size."""
     import cv2
     import segno
-    from qrreader.corners import timing_size
+    from qrreader.probes import timing_size
     ppm = 4
     m = np.array([list(r) for r in segno.make_qr("timing", version=version, error="l").matrix], np.uint8)
     n = m.shape[0]
@@ -181,7 +181,7 @@ def test_timing_size_of_a_sharp_small_code(version):
     """A sharp code at exactly 4 px per module: the offset that samples the edge between the timing row
     and the data row below counts more runs than the rest (8, 8, 8, 8, 8, 11, 5 for a v3); the count is
     the one that neighbouring offsets agree on, not that lone maximum."""
-    from qrreader.corners import timing_size
+    from qrreader.probes import timing_size
     ppm, q = 4, 4
     for seed in (0, 1):
         m = np.array([list(r) for r in segno_matrix(f"sharp {seed}", version)], np.uint8)
@@ -197,7 +197,7 @@ def segno_matrix(text, version):
 
 
 def test_timing_size_of_texture_is_none():
-    from qrreader.corners import timing_size
+    from qrreader.probes import timing_size
     rng = np.random.default_rng(5)
     img = np.kron((rng.random((120, 120)) < 0.5).astype(np.uint8) * 255, np.ones((4, 4), np.uint8))
     centres = np.array([[40.0, 40.0], [400.0, 40.0], [40.0, 400.0]])
@@ -242,7 +242,7 @@ def test_registered_grid_moves_a_fourth_corner_two_modules_off():
 
 def test_finder_near_finds_a_finder_three_modules_from_the_guess():
     import segno
-    from qrreader.corners import finder_near
+    from qrreader.probes import finder_near
     m = np.array([list(r) for r in segno.make_qr("finder near", version=2, error="l").matrix], np.uint8)
     ppm, q = 4, 8
     img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
@@ -254,7 +254,7 @@ def test_finder_near_finds_a_finder_three_modules_from_the_guess():
 
 def test_finder_near_reuses_its_templates_and_answers_the_same():
     import segno
-    from qrreader.corners import finder_near
+    from qrreader.probes import finder_near
     m = np.array([list(r) for r in segno.make_qr("templates", version=2, error="l").matrix], np.uint8)
     ppm, q = 5, 8
     img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
@@ -280,8 +280,8 @@ def test_transition_rate_tells_a_code_from_smooth_texture(version, blur):
     texture with the same corners stays under the reader's MIN_TRANSITIONS."""
     import cv2
     import segno
-    from qrreader.reader import MIN_TRANSITIONS
-    from qrreader.rectify import transition_rate
+    from qrreader.guesses import _MIN_TRANSITIONS as MIN_TRANSITIONS
+    from qrreader.probes import transition_rate
     m = np.array([list(r) for r in segno.make_qr("transitions", version=version, error="l").matrix], np.uint8)
     n, ppm, q = m.shape[0], 4, 4
     img = (np.kron(1 - np.pad(m, q), np.ones((ppm, ppm), np.uint8)) * 255).astype(np.uint8)
@@ -301,7 +301,7 @@ def test_finder_like_tells_a_finder_from_texture():
     polarity; smooth texture and flat grey mostly do not."""
     import cv2
     import segno
-    from qrreader.corners import finder_like
+    from qrreader.probes import finder_like
     from qrreader.threshold import threshold
     m = 6
     q = np.array([list(r) for r in segno.make_qr("finder like", version=2, error="l").matrix], np.uint8)

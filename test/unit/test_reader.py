@@ -185,8 +185,8 @@ def test_generated_robot_frames_read_in_one_pass(numpy_reader, seed, n):
     f = make_frame(1920, 1080, n, seed, require_zxing=False)
     got = numpy_reader.decode(f.grey)
     assert sorted(c.text for c in got) == sorted(f.texts)
-    assert numpy_reader.last_timing["passes"] == 1
-    assert numpy_reader.last_timing["zbar_calls"] == n
+    assert len(numpy_reader.last_stats.passes) == 1
+    assert numpy_reader.last_stats.zbar_calls == n
 
 
 def test_zbar_reads_a_crop_the_same_every_time():
@@ -214,7 +214,7 @@ def test_zbar_reads_a_crop_the_same_every_time():
 
 
 def test_extra_pass_regions_are_disjoint_boxes_around_far_apart_left_overs():
-    from qrreader.reader import ROI_MAX_FRACTION, _roi
+    from qrreader.passes import ROI_MAX_FRACTION, regions as _roi
     h, w = 2160, 3840
     # (x, y, module, finder-like): four lone patterns in the corners, 30 modules of 8 px around each
     spots = [(300.0, 300.0, 8.0, False), (3500.0, 300.0, 8.0, False), (300.0, 1900.0, 8.0, False),
@@ -235,18 +235,11 @@ def test_extra_pass_regions_are_disjoint_boxes_around_far_apart_left_overs():
     assert _roi(grid, h, w, 30) is None
 
 
-def test_small_frame_that_read_a_code_tries_a_window_fitted_to_its_module(numpy_reader, monkeypatch):
-    from qrreader import reader as rd
-    windows = []
-    orig = rd.Reader._pass
-
-    def spy(self, grey, scale, window, *a, **k):
-        windows.append((scale, window))
-        return orig(self, grey, scale, window, *a, **k)
-    monkeypatch.setattr(rd.Reader, "_pass", spy)
+def test_small_frame_that_read_a_code_tries_a_window_fitted_to_its_module(numpy_reader):
     code = render("fitted window", scale=3, border=4)          # 3 px modules: a 6 * 3 = 19 px window
     frame = np.full((300, 400), 255, np.uint8)
     frame[20:20 + code.shape[0], 30:30 + code.shape[1]] = code
     assert [c.text for c in numpy_reader.decode(frame)] == ["fitted window"]
-    assert windows[0] == (1, 33)                                 # the automatic window first
-    assert (1, 19) in windows[1:]
+    passes = numpy_reader.last_stats.passes
+    assert (passes[0].reason, passes[0].scale, passes[0].window) == ("first", 1, 33)   # the automatic window
+    assert ("window fitted to codes read", 1, 19) in [(p.reason, p.scale, p.window) for p in passes[1:]]

@@ -346,10 +346,10 @@ def test_worst_case_frame_time_is_bounded(numpy_reader, name):
     bench/fuzz.py reports the slowest inputs; on the 2-core dev VM these two took 0.3-2.5 s.)"""
     img = binary_noise(2, (480, 640)) if name.startswith("binary") else finder_stripes((480, 640), module=3)
     codes = numpy_reader.decode(img)
-    t = numpy_reader.last_timing
+    t = numpy_reader.last_stats
     assert codes == []
-    assert t["passes"] <= 4
-    assert t["failures"] <= numpy_reader.max_failures * t["passes"]
+    assert len(t.passes) <= 4
+    assert t.failures <= numpy_reader.options.max_failures * len(t.passes)
 
 
 def test_zbar_work_per_frame_is_bounded(numpy_reader, monkeypatch):

@@ -1,0 +1,48 @@
+"""The state of one decode(): the frame's and each pass's, handed to the stages that read candidates."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .budget import ZBarBudget
+from .finders import FinderPatterns
+from .probes import finder_like
+from .stats import FrameStats
+from .zbar import ZBar
+
+
+@dataclass
+class Frame:
+    """One frame being read: its (contrast-stretched) grey image, what was read so far, the ZBar budget."""
+    grey: np.ndarray
+    zbar: ZBar
+    budget: ZBarBudget
+    stats: FrameStats = field(default_factory=FrameStats)
+    found: list = field(default_factory=list)          # QRCode, in the order read
+    candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
+    templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
+
+
+@dataclass
+class PassState:
+    """One threshold pass: its image (`small`, the frame at 1/scale), the thresholded image and the finder
+    patterns found in it, their centres in frame pixels, and the patterns that codes read have used."""
+    small: np.ndarray
+    dark: np.ndarray
+    fp: FinderPatterns
+    scale: float
+    centres: np.ndarray
+    used: set = field(default_factory=set)
+    _like: dict = field(default_factory=dict)
+
+    def finder_like(self, k: int) -> bool:
+        """probes.finder_like of pattern k, asked at most once a pass (lost-finder pairs, then left-overs)."""
+        if k not in self._like:
+            fp = self.fp
+            self._like[k] = finder_like(self.small, self.dark, (fp.x[k], fp.y[k]), float(fp.module[k]), int(fp.pol[k]))
+        return self._like[k]
+
+    def left_over(self) -> list:
+        """Indices of the patterns that no code read has used."""
+        return [i for i in range(len(self.fp)) if i not in self.used]

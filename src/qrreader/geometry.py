@@ -1,0 +1,49 @@
+"""Plane geometry of quads and lines, shared by the stages: areas, point-in-quad tests, line intersections."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def signed_area(c: np.ndarray) -> float:
+    """Shoelace area of a polygon (k, 2): positive for clockwise corners in image coordinates (y down)."""
+    x, y = c[:, 0], c[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def area(c: np.ndarray) -> float:
+    """Absolute area of a polygon (k, 2)."""
+    return abs(signed_area(c))
+
+
+def inside_many(quad: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Which points (n, 2) lie inside a convex quad (either winding), borders included."""
+    e = np.roll(quad, -1, axis=0) - quad                       # edges
+    rel = pts[:, None, :] - quad[None, :, :]
+    cross = e[None, :, 0] * rel[:, :, 1] - e[None, :, 1] * rel[:, :, 0]
+    return np.all(cross >= 0, axis=1) | np.all(cross <= 0, axis=1)
+
+
+def inside(quad: np.ndarray, p: np.ndarray) -> bool:
+    """Whether point p lies inside (or on) the polygon quad."""
+    return cv2.pointPolygonTest(quad.astype(np.float32).reshape(-1, 1, 2), (float(p[0]), float(p[1])), False) >= 0
+
+
+def intersect(p, d, q, e):
+    """Intersection of the lines p + s d and q + t e, or None when (nearly) parallel."""
+    den = d[0] * e[1] - d[1] * e[0]
+    if abs(den) < 1e-6 * (np.hypot(*d) * np.hypot(*e) + 1e-12):
+        return None
+    s = ((q[0] - p[0]) * e[1] - (q[1] - p[1]) * e[0]) / den
+    return p + s * d
+
+
+def diagonal_intersection(c: np.ndarray) -> np.ndarray:
+    """Centre of a quad: intersection of TL-BR and TR-BL (mean of corners when degenerate)."""
+    p, r = c[0], c[2] - c[0]
+    q, s = c[1], c[3] - c[1]
+    den = r[0] * s[1] - r[1] * s[0]
+    if abs(den) < 1e-9:
+        return c.mean(axis=0)
+    t = ((q[0] - p[0]) * s[1] - (q[1] - p[1]) * s[0]) / den
+    return p + t * r

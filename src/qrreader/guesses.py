@@ -1,0 +1,127 @@
+"""Reading a triplet (stages 5-7 for one candidate): its quad located, its guesses rendered best first, ZBar
+on each until one reads, under the frame's ZBar budget.
+
+The guesses of a quad come from a generator (cf. zxing-cpp's SampleQR): the plain crop of the located quad
+(~95 % of what is read at all, on the zxing sets), its re-rendered grid, the crop binarized, the grid
+unregistered; then the other fourth-corner guesses; then, from version 2 on, the homography through the
+alignment pattern. The caller stops at the first that reads, so the later guesses cost nothing then.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .corners import Quad, alignment_quad, locate
+from .finders import FinderPatterns
+from .frame import Frame
+from .geometry import area, signed_area
+from .grouping import Triplet
+from .probes import timing_size, transition_rate
+from .rectify import PX_PER_MODULE, QUIET, homography, render
+from .result import QRCode
+
+UNCOUNTED = object()     # a triplet whose timing patterns were not counted yet
+_SIZE_FROM_TIMING = 25   # estimated sizes from which the timing patterns are counted
+_MIN_TRANSITIONS = 0.36  # an uncounted quad whose modules change less often than this is texture
+_LARGE_UNCOUNTED = 60    # uncounted quads this large get the crops only (docs/tuning.md)
+
+
+def timing_count(grey: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float):
+    """probes.timing_size of a triplet found at 1/scale, counted on the full-resolution frame."""
+    centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+    mod = (float(fp.module_along(t.tl, centres[2] - centres[0])) * scale,
+           float(fp.module_along(t.tl, centres[1] - centres[0])) * scale)
+    return timing_size(grey, centres, mod, int(fp.pol[t.tl]))
+
+
+def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool):
+    """(quad, rendering) pairs to try, most likely first; computed only as far as they are asked for."""
+    for how in ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid"):
+        yield quad, how
+    # the fourth corner can be misled by perspective or clutter beside the code: other guesses
+    for br in quad.other_fourths():
+        q = quad.with_fourth(br)
+        for how in ("crop",) if crops_only else ("crop", "binarized"):
+            yield q, how
+    if not 25 <= quad.size <= 177:
+        return
+    aq = alignment_quad(frame.grey, quad, centres)
+    if aq is None:
+        return
+    frame.candidates.append(aq)
+    for how in ("grid",) if crops_only else ("crop", "grid"):
+        yield aq, how
+
+
+def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float = 1,
+                 counted=UNCOUNTED):
+    """The code of a triplet (found on the frame at 1/scale) or None. counted: the size its timing
+    patterns counted (None: they do not count one), UNCOUNTED to count them here when the code is large."""
+    grey = frame.grey
+    # a triplet whose timing patterns counted a valid size is not texture: it may exceed the budget a little
+    exempt = counted is not None and counted is not UNCOUNTED
+    quad = locate(dark, fp, t)
+    if scale != 1:
+        quad = quad.scaled(scale)    # found on the scaled-down frame; read from the full one
+    centres = np.stack([fp.x[[t.tl, t.tr, t.bl]], fp.y[[t.tl, t.tr, t.bl]]], axis=1) * scale
+    n = 0           # not counted (a small code)
+    if quad.size >= _SIZE_FROM_TIMING:
+        # the finder spacing over their module gives the size; the timing patterns count it
+        n = timing_count(grey, fp, t, scale) if counted is UNCOUNTED else counted
+        exempt = n is not None
+        if n is not None and n != quad.size:
+            quad = Quad(quad.corners, n, quad.module * quad.size / n, quad.pol, quad.finders, quad.alternatives)
+    frame.candidates.append(quad)
+    if n is None and transition_rate(grey, quad.corners, quad.size) < _MIN_TRANSITIONS:
+        frame.stats.rejected["smoother than a code"] += 1
+        return None
+    for q, how in guesses(frame, quad, centres, crops_only=n is None and quad.size >= _LARGE_UNCOUNTED):
+        res = read_quad(frame, q, how, exempt)
+        if res is not None:
+            return to_result(q, res)
+    frame.stats.rejected["ZBar budget spent" if frame.budget.spent else "no guess read"] += 1
+    return None
+
+
+def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
+    """ZBar on one rendering of a located code (rectify.render), if the budget allows: (text, data, ZBar's
+    corner points in crop pixels) or None."""
+    if not np.all(np.isfinite(quad.corners)) or area(quad.corners) < 49:
+        return None
+    try:
+        crop = render(frame.grey, quad.corners, quad.size, quad.pol, how)
+    except cv2.error:
+        return None
+    if not frame.budget.allow(crop.size, exempt, len(frame.found)):
+        return None
+    return frame.zbar.read(crop)
+
+
+def to_result(q: Quad, res) -> QRCode:
+    text, data, points = res
+    corners, mirrored = code_order(q, points)
+    return QRCode(data=data, text=text, corners=corners, inverted=bool(q.pol), mirrored=mirrored,
+                  module_size=q.module, size=q.size)
+
+
+def code_order(quad: Quad, points: np.ndarray):
+    """The code's corners in its own order (TL, TR, BR, BL) and whether it is mirrored.
+
+    ZBar reports a QR code's corners as TL, BL, BR, TR of the code, in crop pixels. When each lies
+    within two modules of a crop corner of our quad, our (sub-pixel) corners are kept, reordered; when
+    not, the triplet was not the code's own (in a dense scene, one finder from a neighbour) and ZBar's
+    corners, mapped back to the image, stand. A mirrored code has its corners counter-clockwise."""
+    corners = quad.corners
+    if points is not None and len(points) == 4:
+        lo = QUIET * PX_PER_MODULE
+        hi = (QUIET + quad.size) * PX_PER_MODULE
+        crop_corners = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]], np.float64)
+        d = np.linalg.norm(points[:, None, :] - crop_corners[None, :, :], axis=2)
+        idx = np.argmin(d, axis=1)                     # ZBar's TL, BL, BR, TR -> our corner index
+        if len(set(idx.tolist())) == 4 and d[np.arange(4), idx].max() <= 2 * PX_PER_MODULE:
+            corners = quad.corners[[idx[0], idx[3], idx[2], idx[1]]]
+        else:
+            h = homography(quad.corners, quad.size)
+            back = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), np.linalg.inv(h))
+            corners = back.reshape(4, 2)[[0, 3, 2, 1]]
+    return corners, bool(signed_area(corners) < 0)

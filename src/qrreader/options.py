@@ -1,0 +1,59 @@
+"""ReaderOptions: every knob of the reader a user may turn, one sentence and a default each.
+
+    Reader()                                  # the defaults below
+    Reader(backend="numpy", C=7)              # overrides
+    Reader(ReaderOptions(window=41), C=7)     # an options object, and overrides on top
+
+Constants that are not meant to be turned stay private in the module that uses them; the measurements
+behind the defaults are in docs/tuning.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Optional
+
+from . import scan as _scan
+from .threshold import check_window
+
+BACKENDS = ("auto", "opencl", "numpy")
+
+
+@dataclass(frozen=True)
+class ReaderOptions:
+    # --- where the per-pixel work runs
+    backend: str = "auto"                 # "auto" (OpenCL GPU, else OpenCL CPU, else NumPy), "opencl", "numpy"
+    device: Optional[str] = None          # OpenCL device: "gpu", "cpu", "P:D" or part of its name; None: $QRREADER_OPENCL_DEVICE
+    # --- threshold and finder scan
+    window: Optional[int] = None          # threshold window, odd px 3..255; None: 1/12 of the shorter side (33 at least), and fitted passes
+    C: int = 10                           # threshold offset: a pixel is dark below its window mean - C (grey levels)
+    tol_module: int = _scan.DEFAULT_TOL_MODULE   # outer runs within 1 -+ tol/10 modules
+    tol_centre: int = _scan.DEFAULT_TOL_CENTRE   # centre run within 3 -+ tol/10 modules
+    max_hits_per_line: int = _scan.DEFAULT_MAX_HITS  # finder hits kept per row or column
+    # --- candidates
+    max_candidates: int = 300             # finder triplets considered per pass, best first
+    max_failures: int = 10                # a pass stops after this many triplets that did not read (+2 per code read)
+    # --- passes after the first (passes.plan_passes)
+    extra_passes: bool = True             # more passes when finder patterns are left over that no code used
+    small_frame_pixels: int = 250_000     # frames up to this size are small: a pass at twice the size, 3 extra passes
+    downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
+    lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
+    # --- ZBar budget (budget.py)
+    zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
+    zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if self.window is not None:
+            object.__setattr__(self, "window", check_window(self.window))
+        for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
+                     "small_frame_pixels", "zbar_budget", "zbar_pixels"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+
+    def replace(self, **overrides) -> "ReaderOptions":
+        """A copy with some options changed (unknown names raise TypeError, naming them)."""
+        unknown = set(overrides) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise TypeError(f"unknown reader option(s): {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **overrides)

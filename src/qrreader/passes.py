@@ -1,0 +1,169 @@
+"""Which threshold passes a frame gets after the first, and why: the reader's strategy as data.
+
+The first pass thresholds the whole frame with the automatic (or given) window and C. What it leaves over
+(a PassOutcome: finder patterns that no code used) decides the rest: `plan_passes` returns them as Pass
+records, each made by one named rule below. To add a heuristic, add a rule here and a test in
+test/unit/test_passes.py; the reader runs whatever the plan says. The measurements behind each rule are in
+docs/tuning.md.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List, NamedTuple, Optional, Tuple
+
+import numpy as np
+
+from .threshold import MAX_WINDOW
+
+FIRST_SHARE = 1.0        # of the ZBar budget: the first pass may spend all of it,
+EXTRA_SHARE = 0.5        # each extra pass half (false triplets of one pass must not starve the next)
+_ROI_MODULES = 60        # extra passes look this many modules around each left-over pattern,
+_ROI_MODULES_UNLIKE = 30  # this many when none looks like a finder,
+_ROI_MIN = 96            # at least this many px,
+_ROI_MIN_SIDE = 128      # with box sides powers of two from this (few buffer sizes),
+ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more than this of it
+
+
+class Spot(NamedTuple):
+    """A left-over finder pattern, in frame pixels."""
+    x: float
+    y: float
+    module: float
+    finder_like: bool     # probes.finder_like (asked in the first pass only)
+
+
+@dataclass
+class PassOutcome:
+    """What a pass leaves for the next ones: its left-over finder patterns (none when over 40: texture)."""
+    left: int = 0                     # how many
+    want: Optional[int] = None        # a window (frame px) that suits them, when this pass's does not
+    spots: Tuple[Spot, ...] = ()
+    fit: Optional[int] = None         # the window that suits them in any case
+
+
+@dataclass(frozen=True)
+class Pass:
+    """One threshold pass: the frame scaled down by `scale` (0.5: up to twice the size), thresholded with
+    `window` (px of the scaled image) and offset C, within `region` boxes (None: the whole frame)."""
+    scale: float
+    window: int
+    C: int
+    reason: str
+    share: float = EXTRA_SHARE        # of the ZBar budget
+    region: Optional[tuple] = None    # disjoint (x0, y0, x1, y1) boxes
+    if_nothing_read: bool = False     # skipped when an earlier pass has read a code
+
+
+def first_pass(window: int, C: int) -> Pass:
+    return Pass(1, window, C, "first", share=FIRST_SHARE)
+
+
+def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options) -> List[Pass]:
+    """The passes after the first. read_modules: module sizes (px) of the codes the first pass read;
+    window: the first pass's; options: the ReaderOptions."""
+    h, w = shape
+    auto = options.window is None               # fitted windows only when the user gave none
+    small = h * w <= options.small_frame_pixels
+    spots = list(outcome.spots)
+    like = any(s.finder_like for s in spots)
+    left = outcome.left if options.extra_passes else 0
+    if read_modules and not like:
+        left = 0        # a frame that read codes, and nothing left over looks like a finder: texture
+    plan = []
+    if left and outcome.want is not None and auto and like:
+        # left-overs whose module wants another window (a code's other finders lost to this one)
+        f = 1 if outcome.want <= MAX_WINDOW else int(np.ceil(outcome.want / (0.8 * MAX_WINDOW)))
+        plan.append(Pass(f, check_odd(outcome.want // f), options.C, "window fitted to left-overs"))
+    if read_modules and small and auto and not plan and options.extra_passes:
+        # a small frame's other codes are likely of the size of those read (nominal/image003)
+        fitc = check_odd(int(round(6 * float(np.median(read_modules)))))
+        if not 0.6 * window <= fitc <= 1.6 * window:
+            plan.append(Pass(1, fitc, options.C, "window fitted to codes read"))
+    if left and options.C >= 4:
+        plan.append(Pass(1, window, options.C // 2, "half offset (faint codes)"))
+    if (left or read_modules) and small and auto and options.extra_passes:
+        # small modules hold 1:1:3:1:1 only roughly in whole pixels; at twice the size to half a pixel
+        plan.append(Pass(0.5, check_odd(2 * (outcome.fit or window)), options.C, "twice the size (small frame)"))
+    plan = plan[:3 if small else 2]
+    if plan:
+        # around the left-overs only when they are few; around those that look like finders when some do
+        roi = regions([s for s in spots if s.finder_like] or spots, h, w,
+                      _ROI_MODULES if like else _ROI_MODULES_UNLIKE)
+        plan = [Pass(p.scale, p.window, p.C, p.reason, region=roi if p.scale == 1 else None) for p in plan]
+    if auto and min(h, w) >= 800 and not small and options.downscale_when_empty:
+        # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it
+        f = max(2, int(round(min(h, w) / 600.0)))
+        plan.append(Pass(f, check_odd(min(h, w) // f // 6), options.C, "scaled down (nothing read)",
+                         if_nothing_read=True))
+    return plan
+
+
+def outcome_of(spots: List[Spot], modules: np.ndarray, strength: np.ndarray, window: int, scale: float) -> PassOutcome:
+    """The PassOutcome of a pass with these left-over spots (their module in pass px and hit counts)."""
+    if not spots or len(spots) > 40:
+        return PassOutcome()
+    fit = max(int(round(6 * leftover_module(modules, strength) * scale)) | 1, 15)
+    want = None if 0.6 * window * scale <= fit <= 1.6 * window * scale else fit
+    return PassOutcome(len(spots), want, tuple(spots), fit)
+
+
+def leftover_module(m: np.ndarray, strength: np.ndarray) -> float:
+    """Typical module of the left-over finder patterns, for the next pass's window: their median weighted
+    by the square of their hits (a code's lost finders are seen on 20-40 lines, texture's on 4-5)."""
+    o = np.argsort(m)
+    cw = np.cumsum(np.asarray(strength, np.float64)[o] ** 2)
+    return float(m[o][np.searchsorted(cw, 0.5 * cw[-1])])
+
+
+def check_odd(w: int) -> int:
+    """A threshold window: odd, 15..MAX_WINDOW."""
+    return min(max(int(w), 15), MAX_WINDOW) | 1
+
+
+def regions(spots, h: int, w: int, modules: float = _ROI_MODULES):
+    """Disjoint boxes (x0, y0, x1, y1) around the spots (x, y, module, ...) out to `modules` modules, or
+    None for the whole frame when they would cover more than ROI_MAX_FRACTION of it. Each box holds a
+    group of spots whose boxes overlap, so spots far apart get one each (bench/synth.py's 4K texture frame:
+    four boxes, 2.6 Mpx instead of 8.3). Sides are powers of two (or the frame's), moved inside the frame
+    rather than cut: the OpenCL backend keeps buffers per image size (test_reader: disjoint boxes)."""
+    if not spots:
+        return None
+    a = np.array(spots, np.float64)
+    r = np.maximum(modules * a[:, 2], _ROI_MIN)
+    groups = [[i] for i in range(len(a))]
+    boxes = [_box(a[g], r[g], h, w) for g in groups]
+    merged = True
+    while merged:               # merge any two groups whose boxes overlap, until none do
+        merged = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = boxes[i], boxes[j]
+                if ax0 < bx1 and bx0 < ax1 and ay0 < by1 and by0 < ay1:
+                    groups[i] += groups.pop(j)
+                    boxes.pop(j)
+                    boxes[i] = _box(a[groups[i]], r[groups[i]], h, w)
+                    merged = True
+                    break
+            if merged:
+                break
+    if sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes) > ROI_MAX_FRACTION * h * w:
+        return None
+    return tuple(boxes)
+
+
+def _box(a: np.ndarray, r: np.ndarray, h: int, w: int):
+    """The box of regions() around spots a (x, y, ...) with radii r."""
+    lo = np.array([np.min(a[:, 0] - r), np.min(a[:, 1] - r)])
+    hi = np.array([np.max(a[:, 0] + r), np.max(a[:, 1] + r)])
+    out = []
+    for k, size in enumerate((w, h)):
+        need = max(int(np.ceil(hi[k] - lo[k])), 1)
+        side = max(_ROI_MIN_SIDE, 1 << (need - 1).bit_length())
+        if side >= size:
+            out.append((0, size))
+            continue
+        c = 0.5 * (lo[k] + hi[k])
+        o = int(min(max(round(c - side / 2), 0), size - side))
+        out.append((o, o + side))
+    (x0, x1), (y0, y1) = out
+    return x0, y0, x1, y1

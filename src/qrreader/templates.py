@@ -1,0 +1,32 @@
+"""Grey pictures of the function patterns, drawn turned and at a module size, for template matching."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def _cells(*rings: int) -> np.ndarray:
+    """Square cells (0 dark / 255 light) of nested rings: the outermost light, then alternating."""
+    n = 2 * len(rings) + 1
+    cells = np.full((n, n), 255, np.uint8)
+    for k, v in enumerate(rings):
+        cells[k + 1:n - k - 1, k + 1:n - k - 1] = v
+    return cells
+
+
+# a finder pattern's 7x7 modules and a light module around them; an alignment pattern's 5x5 and the same
+FINDER_CELLS = _cells(0, 255, 0, 0)
+ALIGNMENT_CELLS = _cells(0, 255, 0)
+
+
+def draw_pattern(cells: np.ndarray, m: float, angle: float, pol: int) -> np.ndarray:
+    """The cells in grey at module m px, turned by angle (radians), inverted for pol 1: drawn at 4x and
+    shrunk, so that the edges are smooth as a camera sees them."""
+    n = cells.shape[0]
+    k = max(int(round(m * 4)), 1)
+    big = cv2.resize(cells, (n * k, n * k), interpolation=cv2.INTER_NEAREST)
+    rot = cv2.getRotationMatrix2D((n * k / 2, n * k / 2), -np.degrees(angle), 1.0)
+    big = cv2.warpAffine(big, rot, big.shape[::-1], borderValue=255)
+    side = max(int(round(n * m)), n)
+    t = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
+    return 255 - t if pol else t

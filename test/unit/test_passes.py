@@ -1,0 +1,89 @@
+"""passes.plan_passes, rule by rule, without images: which passes a first pass's outcome asks for."""
+from qrreader.options import ReaderOptions
+from qrreader.passes import PassOutcome, Spot, outcome_of, plan_passes
+
+import numpy as np
+
+VGA, HD, THUMB = (480, 640), (1080, 1920), (300, 400)
+LIKE = Spot(100.0, 100.0, 2.0, True)
+UNLIKE = Spot(500.0, 300.0, 4.0, False)
+
+
+def reasons(plan):
+    return [p.reason for p in plan]
+
+
+def test_nothing_left_over_and_nothing_read_in_a_large_frame_gives_only_the_scaled_down_pass():
+    plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
+    assert reasons(plan) == ["scaled down (nothing read)"]
+    assert plan[0].if_nothing_read and plan[0].scale == 2 and plan[0].window == 91 and plan[0].region is None
+
+
+def test_a_vga_frame_with_nothing_left_over_gets_no_more_passes():
+    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions()) == []
+
+
+def test_left_overs_that_look_like_finders_and_want_another_window_get_a_fitted_window_and_half_offset():
+    out = PassOutcome(1, 121, (LIKE,), 121)
+    plan = plan_passes(out, [], VGA, 41, ReaderOptions())
+    assert reasons(plan) == ["window fitted to left-overs", "half offset (faint codes)"]
+    assert (plan[0].scale, plan[0].window, plan[0].C) == (1, 121, 10)
+    assert (plan[1].window, plan[1].C) == (41, 5)
+    assert plan[0].region is not None and plan[0].region == plan[1].region    # around the left-over only
+
+
+def test_a_fitted_window_above_the_largest_is_taken_on_a_scaled_down_frame_without_regions():
+    plan = plan_passes(PassOutcome(1, 400, (LIKE,), 400), [], HD, 89, ReaderOptions())
+    assert (plan[0].scale, plan[0].window, plan[0].region) == (2, 201, None)
+
+
+def test_left_overs_like_no_finder_get_no_fitted_window():
+    plan = plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], VGA, 41, ReaderOptions())
+    assert reasons(plan) == ["half offset (faint codes)"]
+
+
+def test_a_frame_that_read_codes_takes_left_overs_like_no_finder_for_texture():
+    assert plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [4.0], VGA, 41, ReaderOptions()) == []
+
+
+def test_a_small_offset_c_is_not_halved():
+    plan = plan_passes(PassOutcome(1, None, (LIKE,), 41), [], VGA, 41, ReaderOptions(C=3))
+    assert reasons(plan) == []
+
+
+def test_a_small_frame_that_read_a_code_gets_a_window_fitted_to_its_module_and_twice_the_size():
+    plan = plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions())
+    assert reasons(plan) == ["window fitted to codes read", "twice the size (small frame)"]
+    assert plan[0].window == 19 and (plan[1].scale, plan[1].window) == (0.5, 67)
+
+
+def test_a_code_fitted_window_close_to_the_automatic_one_is_not_run():
+    plan = plan_passes(PassOutcome(), [5.0], THUMB, 33, ReaderOptions())
+    assert reasons(plan) == ["twice the size (small frame)"]
+
+
+def test_small_frames_run_three_extra_passes_at_most_others_two():
+    out = PassOutcome(2, 121, (LIKE, UNLIKE), 121)
+    assert len(plan_passes(out, [], THUMB, 33, ReaderOptions())) == 3
+    assert reasons(plan_passes(out, [], VGA, 41, ReaderOptions())) == ["window fitted to left-overs",
+                                                                       "half offset (faint codes)"]
+
+
+def test_a_given_window_turns_the_fitted_and_size_passes_off():
+    plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [3.0], THUMB, 33, ReaderOptions(window=33))
+    assert reasons(plan) == ["half offset (faint codes)"]
+    assert plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33)) == []
+
+
+def test_options_switch_rules_off():
+    out = PassOutcome(1, 121, (LIKE,), 121)
+    assert plan_passes(out, [], VGA, 41, ReaderOptions(extra_passes=False)) == []
+    assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False)) == []
+    assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
+
+
+def test_outcome_wants_a_window_only_when_the_left_overs_module_does_not_suit_this_one():
+    spots = [Spot(10.0, 10.0, 20.0, True)]
+    assert outcome_of(spots, np.array([20.0]), np.array([30]), 41, 1).want == 121
+    assert outcome_of([Spot(10.0, 10.0, 6.0, True)], np.array([6.0]), np.array([30]), 41, 1).want is None
+    assert outcome_of([Spot(1.0, 1.0, 1.0, False)] * 41, np.ones(41), np.ones(41), 41, 1) == PassOutcome()
