@@ -75,7 +75,8 @@ import numpy as np
 
 RUNS = int(os.environ.get("RUNS", "10" if os.environ.get("QUICK") else "30"))
 import pyopencl as cl
-from qrreader.opencl import NumpyBackend, OpenCLBackend, list_devices
+from qrreader.backends import NumpyBackend, OpenCLBackend
+from qrreader.backends.devices import list_devices
 from qrreader.threshold import auto_window
 
 devs = list_devices()
@@ -188,7 +189,7 @@ for pname, dname, dtype, dev in devs:
                 print("     ", seg, " ".join(f"{n}={med([t[f'k_{n}_ms'] for t in ks]):.3f}" for n in ("rows", "cols", "scan")),
                       f"sum={med([t['kernels_ms'] for t in ks]):.3f}")
             # does skipping 8 equal pixels at a time (rows, walk-back) pay on this device? (none measured on PoCL)
-            from qrreader.kernels import kernel_source
+            from qrreader.backends.kernels import kernel_source
             for opt in ([], ["-DQR_NO_SKIP8"]):
                 b2 = OpenCLBackend(sel, layout="gpu", profile=True)
                 prg = cl.Program(b2.ctx, kernel_source()).build(options=opt)

@@ -144,7 +144,7 @@ def make_readers(names: list[str], log) -> list[Reader]:
             if n == "qrreader-numpy":
                 out.append(QR("numpy"))
             elif n == "qrreader-opencl":
-                from qrreader.opencl import list_devices
+                from qrreader.backends.devices import list_devices
                 devs = list_devices()
                 if not devs:
                     log(f"  {n}: no OpenCL device, skipped")

@@ -9,12 +9,11 @@ import cv2
 import numpy as np
 
 from . import scan as _scan
+from .backends import open_backend
 from .corners import Quad, alignment_quad, finder_like, finder_near, locate, timing_size
-from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .grouping import Triplet, find_triplets
 from .image import to_grey
-from .opencl import NumpyBackend, OpenCLBackend
 from .rectify import PX_PER_MODULE, QUIET, homography, rectify, render_grid, transition_rate
 from .result import QRCode
 from .stats import FrameStats
@@ -97,7 +96,7 @@ class Reader:
         self.zbar_budget = int(zbar_budget)
         self._timing: dict = {"zbar_calls": 0, "zbar_px": 0, "codes": 0}
         self.requested_backend = backend
-        self._backend = self._make_backend(backend, device)
+        self._backend = open_backend(backend, device)
         self._zbar = ZBar()
         self._exempt = False
         self._templates: dict = {}
@@ -105,18 +104,6 @@ class Reader:
         self.last_timing: dict = {}
         self.last_stats = FrameStats()
         self.last_candidates: list = []
-
-    @staticmethod
-    def _make_backend(backend, device):
-        if backend == "numpy":
-            return NumpyBackend()
-        try:
-            return OpenCLBackend(device)
-        except BackendError as exc:
-            if backend == "opencl":
-                raise
-            log.warning("qrreader: OpenCL unavailable (%s); using the NumPy backend", exc)
-            return NumpyBackend()
 
     @property
     def backend_name(self) -> str:
@@ -127,15 +114,8 @@ class Reader:
         return self._backend.device_name
 
     def _threshold_scan(self, grey, window, c=None):
-        args = (grey, window, self.C if c is None else c, self.tol_module, self.tol_centre, self.max_hits)
-        try:
-            return self._backend.threshold_scan(*args)
-        except BackendError as exc:
-            if self.requested_backend != "auto" or isinstance(self._backend, NumpyBackend):
-                raise
-            log.warning("qrreader: OpenCL failed during a frame (%s); falling back to the NumPy backend", exc)
-            self._backend = NumpyBackend()
-            return self._backend.threshold_scan(*args)
+        return self._backend.threshold_scan(grey, window, self.C if c is None else c, self.tol_module,
+                                            self.tol_centre, self.max_hits)
 
     def detect(self, image) -> list[Quad]:
         """Every located code candidate that decode() tries (decoded or not), in the order tried: for

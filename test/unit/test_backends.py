@@ -1,10 +1,15 @@
-"""Backend choice and the fallback to NumPy, in fresh interpreters (the OpenCL program is built once per process)."""
+"""Backend choice (qrreader.backends.open_backend) and the fallback to NumPy, mostly in fresh interpreters (the
+OpenCL program is built once per process). Failures mid-run: test_robustness.py."""
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from conftest import render
+from qrreader import BackendError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -15,6 +20,7 @@ logging.basicConfig(level=logging.WARNING, format="WARN %(message)s")
 import numpy as np, qrreader
 sys.path.insert(0, {testdir!r})
 from conftest import render
+from qrreader import BackendError
 r = qrreader.Reader(backend="auto")
 print("BACKEND", r.backend_name)
 print("TEXT", [c.text for c in r.decode(render("fallback works", scale=4))])
@@ -22,7 +28,7 @@ try:
     qrreader.Reader(backend="opencl")
     print("OPENCL OK")
 except qrreader.BackendError as e:
-    print("OPENCL BackendError")
+    print("OPENCL BackendError", e)
 """
 
 
@@ -44,6 +50,8 @@ def test_no_opencl_at_all_falls_back_to_numpy_with_one_warning():
     out, err = probe(prelude="sys.modules['pyopencl'] = None  # as if pyopencl / an ICD loader were missing")
     assert "BACKEND numpy" in out and "fallback works" in out and "OPENCL BackendError" in out
     assert err.count("WARN") == 1 and "OpenCL unavailable" in err
+    # the error says what to install, with apt and with pip
+    assert all(p in out for p in ("python3-pyopencl", "pocl-opencl-icd", "pyopencl[pocl]")), out
 
 
 def test_program_that_fails_to_build_falls_back(tmp_path):
@@ -56,7 +64,7 @@ def test_program_that_fails_to_build_falls_back(tmp_path):
 
 def test_device_selection_by_parameter_and_environment():
     import qrreader
-    from qrreader.opencl import DEVICE_ENV, list_devices
+    from qrreader.backends.devices import DEVICE_ENV, list_devices
     devs = list_devices()
     assert devs, "PoCL (pyopencl[pocl]) should provide a CPU device"
     r = qrreader.Reader(backend="opencl", device="cpu")
@@ -65,3 +73,40 @@ def test_device_selection_by_parameter_and_environment():
         qrreader.Reader(backend="opencl", device="no-such-device")
     out, err = probe(env={DEVICE_ENV: "no-such-device"})
     assert "BACKEND numpy" in out
+
+
+def test_open_backend_gives_what_was_asked_for_and_each_is_a_backend():
+    from qrreader.backends import AutoBackend, Backend, NumpyBackend, OpenCLBackend, open_backend
+    np_be, ocl, auto = open_backend("numpy", device="ignored"), open_backend("opencl"), open_backend("auto")
+    assert type(np_be) is NumpyBackend and type(ocl) is OpenCLBackend and type(auto) is AutoBackend
+    assert all(isinstance(b, Backend) for b in (np_be, ocl, auto))
+    assert (auto.name, auto.device_name) == ("opencl", ocl.device_name) and np_be.device_name is None
+    auto.set_profiling(True)          # the active backend's own methods pass through (bench/speed.py uses it)
+    grey = render("protocol", scale=3)
+    for be in (np_be, ocl, auto):
+        dark, rows, cols = be.threshold_scan(grey, 33, 10, 5, 8, 64)
+        assert be.last_timing["hits"] == len(rows) + len(cols) > 0
+    assert "k_scan_ms" in auto.last_timing
+    with pytest.raises(ValueError, match="backend must be one of"):
+        open_backend("cuda")
+    with pytest.raises(BackendError, match="no OpenCL device matches"):
+        open_backend("opencl", device="no-such-device")
+
+
+def test_kernels_are_found_in_the_source_tree_then_an_install_space(tmp_path, monkeypatch):
+    from qrreader.backends import kernels
+    monkeypatch.delenv(kernels.KERNEL_DIR_ENV, raising=False)
+    assert kernels.kernel_dir() == ROOT / "kernels"
+    monkeypatch.setenv(kernels.KERNEL_DIR_ENV, str(tmp_path))
+    assert kernels.kernel_dirs()[0] == tmp_path
+    # an install space: <prefix>/lib/python3/dist-packages/qrreader and <prefix>/share/qrreader/kernels
+    site = tmp_path / "prefix" / "lib" / "python3" / "dist-packages"
+    shutil.copytree(ROOT / "src" / "qrreader", site / "qrreader", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "kernels", tmp_path / "prefix" / "share" / "qrreader" / "kernels")
+    code = "import qrreader.backends.kernels as k; print(k.__file__); print(k.kernel_dir())"
+    env = {k: v for k, v in os.environ.items() if k != kernels.KERNEL_DIR_ENV}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env=dict(env, PYTHONPATH=str(site)), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    where, found = p.stdout.split()
+    assert where.startswith(str(site)) and found == str(tmp_path / "prefix" / "share" / "qrreader" / "kernels")

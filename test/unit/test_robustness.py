@@ -3,7 +3,8 @@
 Every input layout the reader accepts reads the same as its contiguous copy; every other input raises
 ImageFormatError; payloads come back exactly (and are never evaluated or used as paths); frames without a
 code give no code; an OpenCL failure in the middle of a run falls back to NumPy with one warning and the
-frames go on being read. (No-platform and build-failure fallbacks: test_backends.py.)
+frames go on being read (the policy: qrreader.backends; no-platform and build-failure fallbacks:
+test_backends.py).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import pytest
 import segno
 
 import qrreader
-from qrreader.opencl import NumpyBackend
+from qrreader.backends import NumpyBackend
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -394,12 +395,11 @@ def fallback_warnings(caplog):
 def test_auto_backend_failing_mid_run_falls_back_once_and_keeps_reading(caplog):
     r = qrreader.Reader(backend="auto")
     assert r.backend_name == "opencl"
-    flaky = FlakyBackend(r._backend, fail_at=4)
-    r._backend = flaky
+    flaky = r._backend.active = FlakyBackend(r._backend.active, fail_at=4)    # inside backends.AutoBackend
     caplog.set_level(logging.WARNING, logger="qrreader")
     for text, img in frames(8):
         assert [c.text for c in r.decode(img)] == [text]      # the failing frame too
-    assert r.backend_name == "numpy" and flaky.calls == 4
+    assert r.backend_name == "numpy" and r.device_name is None and flaky.calls == 4
     warnings = fallback_warnings(caplog)
     assert len(warnings) == 1 and "CL_OUT_OF_RESOURCES" in warnings[0].getMessage()
 
@@ -424,7 +424,7 @@ def test_opencl_call_failing_mid_run_falls_back(caplog, monkeypatch):
     caplog.set_level(logging.WARNING, logger="qrreader")
     for text, img in frames(8):
         assert [c.text for c in r.decode(img)] == [text]
-    assert calls["n"] > 6, "the injected failure never triggered (opencl.py no longer calls enqueue_copy/map?)"
+    assert calls["n"] > 6, "the injected failure never triggered (backends/opencl.py no longer calls enqueue_copy/map?)"
     assert r.backend_name == "numpy"
     warnings = fallback_warnings(caplog)
     assert len(warnings) == 1 and "DEVICE_NOT_AVAILABLE" in warnings[0].getMessage()
@@ -443,7 +443,7 @@ def test_explicit_opencl_backend_failing_raises_a_typed_error():
 
 def test_numpy_backend_after_fallback_matches_a_numpy_reader(numpy_reader):
     r = qrreader.Reader(backend="auto")
-    r._backend = FlakyBackend(r._backend, fail_at=1)
+    r._backend.active = FlakyBackend(r._backend.active, fail_at=1)
     for _, img in frames(3):
         assert summary(r.decode(img)) == summary(numpy_reader.decode(img))
-    assert isinstance(r._backend, NumpyBackend)
+    assert isinstance(r._backend.active, NumpyBackend)

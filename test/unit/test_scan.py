@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from qrreader.opencl import NumpyBackend
+from qrreader.backends import NumpyBackend
 from qrreader.scan import scan, scan_lines
 from qrreader.threshold import threshold
 
@@ -154,7 +154,7 @@ def test_numpy_scan_equals_the_per_line_reference(max_hits):
 
 
 def _backends():
-    from qrreader.opencl import OpenCLBackend
+    from qrreader.backends import OpenCLBackend
     small = dict(rows=5, cols=3, scan_rows=7, scan_cols=4)   # many segments per line: exercises their seams
     return [OpenCLBackend(layout="cpu"), OpenCLBackend(layout="gpu"), OpenCLBackend(layout="gpu", segments=small)]
 
@@ -184,7 +184,7 @@ def test_every_opencl_layout_computes_exactly_what_numpy_computes(opencl_reader)
 
 
 def test_opencl_hit_buffer_overflow_rescans_with_a_larger_buffer(opencl_reader):
-    from qrreader.opencl import OpenCLBackend
+    from qrreader.backends import OpenCLBackend
     g = render("overflow", scale=4, border=4)
     d2, r2, c2 = NumpyBackend().threshold_scan(g, 33, 10, 5, 8, 64)
     assert len(r2) + len(c2) > 50
@@ -199,7 +199,7 @@ def test_opencl_hit_buffer_overflow_rescans_with_a_larger_buffer(opencl_reader):
 
 
 def test_opencl_buffers_are_reused_and_results_owned_by_the_caller(opencl_reader):
-    from qrreader.opencl import OpenCLBackend
+    from qrreader.backends import OpenCLBackend
     be = OpenCLBackend(layout="cpu", profile=True)
     a = render("first", scale=4)
     b = np.ascontiguousarray(a[::-1])
@@ -224,7 +224,7 @@ def test_a_stream_of_4k_frames_allocates_no_buffers_after_the_first(monkeypatch)
     import sys
     from pathlib import Path
     import qrreader
-    from qrreader import opencl
+    from qrreader.backends import opencl
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
     from synth import make_frame
     frame = make_frame(3840, 2160, 0, 0).grey

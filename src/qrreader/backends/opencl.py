@@ -1,83 +1,24 @@
-"""OpenCL backend: device choice, the program built once per process, buffers reused across frames.
+"""OpenCL backend: the program built once per process, buffers reused across frames (devices: devices.py).
 
 Runs stages 1-2 (threshold, finder scan) on the device; everything after works on the (small) hit lists.
 """
 from __future__ import annotations
 
-import logging
 import os
 import threading
-from collections import OrderedDict
 import time
+from collections import OrderedDict
 
 import numpy as np
 
-from .errors import BackendError
+from ..errors import BackendError
+from ..scan import Hits
+from ..threshold import clamp_c
+from .devices import cl as _cl, select_device
 from .kernels import kernel_source
-from .scan import Hits
-from .threshold import clamp_c
-
-log = logging.getLogger("qrreader")
-
-DEVICE_ENV = "QRREADER_OPENCL_DEVICE"
 
 _programs: dict = {}          # (context, device) -> built program: one build per process
 _programs_lock = threading.Lock()
-
-
-def _cl():
-    try:
-        import pyopencl as cl  # noqa: WPS433 (optional dependency)
-    except Exception as exc:  # ImportError, or a broken ICD loader
-        raise BackendError(f"pyopencl is not importable: {exc}") from exc
-    return cl
-
-
-def list_devices():
-    """[(platform name, device name, device type str, cl.Device)] of every OpenCL device, or []."""
-    cl = _cl()
-    try:
-        platforms = cl.get_platforms()
-    except Exception:  # PLATFORM_NOT_FOUND_KHR when no ICD is installed
-        return []
-    out = []
-    for p in platforms:
-        try:
-            devs = p.get_devices()
-        except Exception:
-            continue
-        for d in devs:
-            out.append((p.name.strip(), d.name.strip(), cl.device_type.to_string(d.type), d))
-    return out
-
-
-def select_device(selector: str | None = None):
-    """Pick a device: selector (or $QRREADER_OPENCL_DEVICE) is 'gpu', 'cpu', 'P:D' indices, or a
-    case-insensitive substring of 'platform: device'; default: the first GPU, else the first device."""
-    selector = selector or os.environ.get(DEVICE_ENV) or None
-    devs = list_devices()
-    if not devs:
-        raise BackendError("no OpenCL platform found (install pyopencl[pocl] for a CPU device, or a GPU driver's ICD)")
-    names = [f"{p}: {n} [{t}]" for p, n, t, _ in devs]
-    if selector is None:
-        gpus = [d for d in devs if "GPU" in d[2]]
-        return (gpus or devs)[0][3]
-    s = selector.strip().lower()
-    if s in ("gpu", "cpu", "accelerator"):
-        hit = [d for d in devs if s.upper() in d[2].upper()]
-    elif ":" in s and all(part.isdigit() for part in s.split(":", 1)):
-        pi, di = (int(v) for v in s.split(":", 1))
-        cl = _cl()
-        try:
-            hit = [(None, None, None, cl.get_platforms()[pi].get_devices()[di])]
-        except IndexError:
-            hit = []
-    else:
-        hit = [d for d, name in zip(devs, names) if s in name.lower()]
-    if not hit:
-        raise BackendError(f"no OpenCL device matches {selector!r}; devices: " + "; ".join(names))
-    return hit[0][3]
-
 
 LAYOUT_ENV = "QRREADER_OPENCL_LAYOUT"
 LAYOUTS = ("cpu", "gpu")
@@ -382,26 +323,3 @@ def split_hits(rec: np.ndarray, h: int, w: int, max_hits: int):
     col_hits = Hits(cols[:, 0] - np.int32(h), np.ascontiguousarray(cols[:, 1]), np.ascontiguousarray(cols[:, 2]),
                     cols[:, 3].astype(np.uint8))
     return row_hits, col_hits
-
-
-class NumpyBackend:
-    """Stages 1-2 on the host: threshold.threshold (OpenCV box filter, float32 compare) and scan.scan
-    (vectorized run-length scan), bit-identical to the kernels."""
-
-    name = "numpy"
-    device_name = None
-
-    def __init__(self):
-        self.last_timing: dict = {}
-
-    def threshold_scan(self, grey, window, c, tol1, tolc, max_hits):
-        from .scan import scan
-        from .threshold import threshold
-        t0 = time.perf_counter()
-        dark = threshold(grey, window, c)
-        t1 = time.perf_counter()
-        rows, cols = scan(dark, tol1, tolc, max_hits)
-        t2 = time.perf_counter()
-        self.last_timing = {"total_ms": 1e3 * (t2 - t0), "threshold_ms": 1e3 * (t1 - t0), "scan_ms": 1e3 * (t2 - t1),
-                            "hits": len(rows) + len(cols)}
-        return dark, rows, cols

@@ -1,0 +1,100 @@
+"""Stages 1-2 (threshold, finder line scan) behind one protocol, and the one place that picks a backend.
+
+    >>> from qrreader.backends import open_backend
+    >>> be = open_backend("auto")          # "auto" | "opencl" | "numpy"; device: see devices.select_device
+    >>> dark, rows, cols = be.threshold_scan(grey, 33, 10, 5, 8, 64)
+    >>> be.name, be.device_name, be.last_timing
+
+Modules: numpy.py (NumpyBackend, the reference), opencl.py (OpenCLBackend), devices.py (pyopencl import,
+device listing and selection), kernels.py (where the .cl sources are found).
+
+The fallback policy (README, "Failures and fallbacks"): "numpy" is NumPy; "opencl" is OpenCL or
+BackendError, also when a device call fails later; "auto" is OpenCL when a device opens and its program
+builds, else NumPy with one logged warning, and when an OpenCL call fails mid-run it logs one warning and
+runs that call and every later one on NumPy (AutoBackend).
+"""
+from __future__ import annotations
+
+import logging
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..errors import BackendError
+from ..scan import Hits
+from .numpy import NumpyBackend
+from .opencl import OpenCLBackend
+
+log = logging.getLogger("qrreader")
+
+BACKENDS = ("auto", "opencl", "numpy")
+
+__all__ = ["Backend", "BACKENDS", "AutoBackend", "NumpyBackend", "OpenCLBackend", "BackendError", "open_backend"]
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What the reader needs of a backend; results are bit-identical across backends (test_scan.py)."""
+
+    name: str                   # "numpy" | "opencl": the backend that runs the calls now
+    device_name: str | None     # "platform: device" of OpenCL, None for NumPy
+    last_timing: dict           # the last call's times in ms (total_ms, ...) and "hits"
+
+    def threshold_scan(self, grey: np.ndarray, window: int, c: int, tol_module: int, tol_centre: int,
+                       max_hits: int) -> tuple[np.ndarray, Hits, Hits]:
+        """grey HxW uint8 -> (dark HxW uint8 0/1, row Hits, column Hits); BackendError when it cannot run."""
+        ...
+
+
+class AutoBackend:
+    """backend="auto" once OpenCL opened: OpenCL until a call raises BackendError, then one warning and
+    NumPy for that call and all later ones (test_robustness.py's mid-run tests). name / device_name /
+    last_timing are the active backend's; other attributes (set_profiling, layout, ...) are passed to it."""
+
+    def __init__(self, active: Backend):
+        self.active = active
+
+    @property
+    def name(self) -> str:
+        return self.active.name
+
+    @property
+    def device_name(self):
+        return self.active.device_name
+
+    @property
+    def last_timing(self) -> dict:
+        return self.active.last_timing
+
+    def threshold_scan(self, grey, window, c, tol_module, tol_centre, max_hits):
+        args = (grey, window, c, tol_module, tol_centre, max_hits)
+        try:
+            return self.active.threshold_scan(*args)
+        except BackendError as exc:
+            if isinstance(self.active, NumpyBackend):
+                raise
+            log.warning("qrreader: OpenCL failed during a frame (%s); falling back to the NumPy backend", exc)
+            self.active = NumpyBackend()
+            return self.active.threshold_scan(*args)
+
+    def __getattr__(self, attr):
+        if attr == "active":            # not set yet (copy, pickle): no recursion
+            raise AttributeError(attr)
+        return getattr(self.active, attr)
+
+
+def open_backend(requested: str = "auto", device: str | None = None) -> Backend:
+    """The backend for Reader(backend=requested, device=device), by the policy in this module's docstring.
+    device: OpenCL device selector (devices.select_device; ignored by "numpy")."""
+    if requested not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {requested!r}")
+    if requested == "numpy":
+        return NumpyBackend()
+    try:
+        ocl = OpenCLBackend(device)
+    except BackendError as exc:
+        if requested == "opencl":
+            raise
+        log.warning("qrreader: OpenCL unavailable (%s); using the NumPy backend", exc)
+        return NumpyBackend()
+    return ocl if requested == "opencl" else AutoBackend(ocl)
