@@ -14,9 +14,8 @@ from dataclasses import dataclass
 from typing import Optional
 
 from . import scan as _scan
+from .backends import BACKENDS
 from .threshold import check_window
-
-BACKENDS = ("auto", "opencl", "numpy")
 
 
 @dataclass(frozen=True)

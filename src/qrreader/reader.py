@@ -6,7 +6,6 @@ codes with a lost finder (lost_finders.py). `last_stats` says what a frame got a
 """
 from __future__ import annotations
 
-import logging
 import threading
 import time
 from typing import List, Optional
@@ -14,9 +13,9 @@ from typing import List, Optional
 import cv2
 import numpy as np
 
+from .backends import open_backend
 from .budget import ZBarBudget
 from .corners import Quad
-from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .frame import Frame, PassState
 from .geometry import inside, inside_many
@@ -24,15 +23,12 @@ from .grouping import find_triplets
 from .guesses import UNCOUNTED, read_triplet, timing_count
 from .image import stretch_contrast, to_grey
 from .lost_finders import complete_pairs
-from .opencl import NumpyBackend, OpenCLBackend
 from .options import ReaderOptions
 from .passes import Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes
 from .result import QRCode
 from .stats import FrameStats, PassStats
 from .threshold import auto_window
 from .zbar import ZBar
-
-log = logging.getLogger("qrreader")
 
 _TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
 
@@ -44,23 +40,11 @@ class Reader:
     def __init__(self, options: Optional[ReaderOptions] = None, **overrides):
         self.options = (options or ReaderOptions()).replace(**overrides)
         self.requested_backend = self.options.backend
-        self._backend = self._make_backend(self.options.backend, self.options.device)
+        self._backend = open_backend(self.options.backend, self.options.device)
         self._zbar = ZBar()
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_stats = FrameStats()
         self.last_candidates: list = []
-
-    @staticmethod
-    def _make_backend(backend, device):
-        if backend == "numpy":
-            return NumpyBackend()
-        try:
-            return OpenCLBackend(device)
-        except BackendError as exc:
-            if backend == "opencl":
-                raise
-            log.warning("qrreader: OpenCL unavailable (%s); using the NumPy backend", exc)
-            return NumpyBackend()
 
     @property
     def backend_name(self) -> str:
@@ -72,15 +56,7 @@ class Reader:
 
     def _threshold_scan(self, grey, window, c):
         o = self.options
-        args = (grey, window, c, o.tol_module, o.tol_centre, o.max_hits_per_line)
-        try:
-            return self._backend.threshold_scan(*args)
-        except BackendError as exc:
-            if self.requested_backend != "auto" or isinstance(self._backend, NumpyBackend):
-                raise
-            log.warning("qrreader: OpenCL failed during a frame (%s); falling back to the NumPy backend", exc)
-            self._backend = NumpyBackend()
-            return self._backend.threshold_scan(*args)
+        return self._backend.threshold_scan(grey, window, c, o.tol_module, o.tol_centre, o.max_hits_per_line)
 
     def detect(self, image) -> List[Quad]:
         """Every located code candidate that decode() tries (decoded or not), in the order tried: for
