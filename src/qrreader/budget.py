@@ -8,6 +8,8 @@ calls and EXEMPT_PIXELS pixels a frame (docs/tuning.md, "ZBar budget").
 """
 from __future__ import annotations
 
+import time
+
 CALLS_PER_CODE = 6
 PIXELS_PER_CODE = 500_000
 FRAME_SHARE = 1.5
@@ -16,10 +18,13 @@ EXEMPT_PIXELS = 4_000_000
 
 
 class ZBarBudget:
-    """Counts a frame's ZBar work; `allow()` before each call says whether it may be made."""
+    """Counts a frame's ZBar work; `allow()` before each call says whether it may be made. With a deadline
+    (time.perf_counter() seconds) no call starts past it, and one that runs past it is abandoned (zbar.ZBar)."""
 
-    def __init__(self, calls: int, pixels: int):
+    def __init__(self, calls: int, pixels: int, deadline: float | None = None):
         self.calls, self.pixels = calls, pixels      # the first pass's share (options.zbar_budget / zbar_pixels)
+        self.deadline = deadline
+        self.cut_short = False                       # a step was refused because of the deadline
         self.used_calls = self.used_px = 0           # the frame's, so far
         self.exempt_calls = self.exempt_px = 0
         self._pass = (calls, pixels, 0, 0, 0)        # this pass: its caps, and the frame's counts at its start
@@ -33,6 +38,9 @@ class ZBarBudget:
     def allow(self, crop_px: int, exempt: bool, codes: int) -> bool:
         """Whether ZBar may read a crop of crop_px pixels now (and count it if so). exempt: the triplet's
         timing patterns counted a valid size; codes: the codes read so far in the frame."""
+        if self.past_deadline():
+            self.spent = True
+            return False
         calls, px, calls0, px0, codes0 = self._pass
         new = codes - codes0
         over = (self.used_calls - calls0 >= calls + CALLS_PER_CODE * new
@@ -48,3 +56,13 @@ class ZBarBudget:
         self.used_calls += 1
         self.used_px += crop_px
         return True
+
+    def past_deadline(self) -> bool:
+        """Whether the deadline has passed (and so the frame is cut short): no new pass or candidate starts."""
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            self.cut_short = True
+        return self.cut_short
+
+    def remaining(self):
+        """Seconds left before the deadline (None without one): how long a ZBar call may run."""
+        return None if self.deadline is None else max(self.deadline - time.perf_counter(), 0.0)

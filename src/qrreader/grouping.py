@@ -9,6 +9,7 @@ corner order from ZBar's corner points).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,10 +29,11 @@ class Triplet:
     score: float
 
 
-def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None
-                  ) -> list[Triplet]:
+def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None,
+                  deadline: float | None = None) -> list[Triplet]:
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
-    two codes are dropped (see _legs_cross_gap)."""
+    two codes are dropped (see _legs_cross_gap); past `deadline` (time.perf_counter()) no more are
+    tested (a sheet of 60 codes gap-tests 18,000 triplets)."""
     parts = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
@@ -50,6 +52,8 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
         # the gap test in score order, a chunk at a time, until enough triplets survive
         kept = []
         for lo in range(0, min(len(order), MAX_GAP_TESTS), 512):
+            if deadline is not None and time.perf_counter() > deadline:
+                break
             chunk = order[lo:lo + 512]
             kept.append(chunk[~_legs_cross_gap(dark, fp, tl[chunk], tr[chunk], bl[chunk])])
             if sum(len(k) for k in kept) >= max_triplets:
@@ -80,8 +84,10 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
     n = len(tl)
     p = np.stack([fp.x, fp.y], axis=1)
     m = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
-    pol = fp.pol[tl].astype(np.uint8)
+    pol = fp.pol[tl].astype(np.uint8)[:, None]
     bad = np.zeros(n, bool)
+    k = np.arange(samples)
+    frac = (k + 0.5)[None, :] / samples
     for a_i, b_i, c_i in ((tl, tr, bl), (tl, bl, tr)):
         a, b, c = p[a_i], p[b_i], p[c_i]
         leg = b - a
@@ -91,15 +97,21 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
         nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
         side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
         s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
-        s = s0[:, None] + (1 - 2 * s0)[:, None] * (np.arange(samples) + 0.5)[None, :] / samples
+        s = s0[:, None] + (1 - 2 * s0)[:, None] * frac
+        # x and y apart, the along-leg part once for the three lines (3.4x faster, the same samples)
+        bx = a[:, 0:1] + s * leg[:, 0:1]
+        by = a[:, 1:2] + s * leg[:, 1:2]
         empty = np.ones((n, samples), bool)
         for off in (0.0, 1.5, 3.0):
-            q = a[:, None, :] + s[:, :, None] * leg[:, None, :] + (side * nrm * (off * m)[:, None])[:, None, :]
-            xi = np.clip(q[..., 0].astype(np.int64), 0, w - 1)
-            yi = np.clip(q[..., 1].astype(np.int64), 0, h - 1)
-            empty &= (flat[yi * w + xi] ^ pol[:, None]) == 0
+            o = side * nrm * (off * m)[:, None]
+            xi = (bx + o[:, 0:1]).astype(np.int64)
+            yi = (by + o[:, 1:2]).astype(np.int64)
+            np.clip(xi, 0, w - 1, out=xi)
+            np.clip(yi, 0, h - 1, out=yi)
+            yi *= w
+            yi += xi
+            empty &= flat[yi] == pol
         # longest run of empty samples: distance to the last non-empty sample, at its largest
-        k = np.arange(samples)
         last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
         run = (k[None, :] - last).max(axis=1)
         run_mod = run * (1 - 2 * s0) * mods / samples

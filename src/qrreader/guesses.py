@@ -79,6 +79,8 @@ def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet,
         res = read_quad(frame, q, how, exempt)
         if res is not None:
             return to_result(q, res)
+        if frame.budget.spent:
+            break       # the later guesses' crops are as large: refused as well
     frame.stats.rejected["ZBar budget spent" if frame.budget.spent else "no guess read"] += 1
     return None
 
@@ -94,7 +96,11 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         return None
     if not frame.budget.allow(crop.size, exempt, len(frame.found)):
         return None
-    return frame.zbar.read(crop)
+    try:
+        return frame.zbar.read(crop, timeout=frame.budget.remaining())
+    except TimeoutError:
+        frame.budget.cut_short = frame.budget.spent = True   # ZBar goes on in the background; the frame ends
+        return None
 
 
 def to_result(q: Quad, res) -> QRCode:

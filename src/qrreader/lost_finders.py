@@ -100,6 +100,8 @@ def complete_pairs(frame: Frame, ps: PassState) -> None:
     for i, j in search.pairs(left, ps.used):
         pol = int(fp.pol[i])
         for hyp in search.hypotheses(i, j):
+            if frame.budget.past_deadline():
+                return
             code = None
             for g in (hyp.pts, None):
                 if g is None:       # looked for only when the first guess does not read

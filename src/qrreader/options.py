@@ -29,6 +29,7 @@ class ReaderOptions:
     tol_module: int = _scan.DEFAULT_TOL_MODULE   # outer runs within 1 -+ tol/10 modules
     tol_centre: int = _scan.DEFAULT_TOL_CENTRE   # centre run within 3 -+ tol/10 modules
     max_hits_per_line: int = _scan.DEFAULT_MAX_HITS  # finder hits kept per row or column
+    first_pass_pixels: int = 0            # the first pass on the frame scaled down by a whole factor to at most this many px (0: full size)
     # --- candidates
     max_candidates: int = 300             # finder triplets considered per pass, best first
     max_failures: int = 10                # a pass stops after this many triplets that did not read (+2 per code read)
@@ -37,6 +38,8 @@ class ReaderOptions:
     small_frame_pixels: int = 250_000     # frames up to this size are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
+    # --- time
+    deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none
     # --- ZBar budget (budget.py)
     zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
     zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls
@@ -47,7 +50,7 @@ class ReaderOptions:
         if self.window is not None:
             object.__setattr__(self, "window", check_window(self.window))
         for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
-                     "small_frame_pixels", "zbar_budget", "zbar_pixels"):
+                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels"):
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def replace(self, **overrides) -> "ReaderOptions":

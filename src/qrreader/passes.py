@@ -13,7 +13,7 @@ from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from .threshold import MAX_WINDOW
+from .threshold import MAX_WINDOW, auto_window
 
 FIRST_SHARE = 1.0        # of the ZBar budget: the first pass may spend all of it,
 EXTRA_SHARE = 0.5        # each extra pass half (false triplets of one pass must not starve the next)
@@ -54,13 +54,21 @@ class Pass:
     if_nothing_read: bool = False     # skipped when an earlier pass has read a code
 
 
-def first_pass(window: int, C: int) -> Pass:
-    return Pass(1, window, C, "first", share=FIRST_SHARE)
+def first_pass(shape, options) -> Pass:
+    """The whole frame, scaled down by a whole factor to at most options.first_pass_pixels (0: not)."""
+    h, w = shape
+    f = 1
+    if options.first_pass_pixels:
+        f = max(1, int(np.ceil(np.sqrt(h * w / options.first_pass_pixels))))
+    window = options.window or auto_window(h // f, w // f)
+    return Pass(f, window, options.C, "first" if f == 1 else f"first, {f}x smaller", share=FIRST_SHARE)
 
 
-def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options) -> List[Pass]:
+def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options,
+                first_scale: float = 1) -> List[Pass]:
     """The passes after the first. read_modules: module sizes (px) of the codes the first pass read;
-    window: the first pass's; options: the ReaderOptions."""
+    window: the automatic (or given) one at full resolution; options: the ReaderOptions; first_scale: the
+    first pass's (a scaled-down pass of the same scale is not run again)."""
     h, w = shape
     auto = options.window is None               # fitted windows only when the user gave none
     small = h * w <= options.small_frame_pixels
@@ -90,9 +98,9 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         roi = regions([s for s in spots if s.finder_like] or spots, h, w,
                       _ROI_MODULES if like else _ROI_MODULES_UNLIKE)
         plan = [Pass(p.scale, p.window, p.C, p.reason, region=roi if p.scale == 1 else None) for p in plan]
-    if auto and min(h, w) >= 800 and not small and options.downscale_when_empty:
+    f = max(2, int(round(min(h, w) / 600.0)))
+    if auto and min(h, w) >= 800 and not small and options.downscale_when_empty and f != first_scale:
         # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it
-        f = max(2, int(round(min(h, w) / 600.0)))
         plan.append(Pass(f, check_odd(min(h, w) // f // 6), options.C, "scaled down (nothing read)",
                          if_nothing_read=True))
     return plan

@@ -75,16 +75,21 @@ class Reader:
         t0 = time.perf_counter()
         o = self.options
         grey = stretch_contrast(grey)
-        frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels))
+        deadline = None if o.deadline_ms is None else t0 + 1e-3 * o.deadline_ms
+        frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline))
         window = o.window or auto_window(*grey.shape)
-        outcome = self._run(frame, first_pass(window, o.C), first=True)
-        for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o):
+        first = first_pass(grey.shape, o)
+        outcome = self._run(frame, first, first=True)
+        for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale):
+            if frame.budget.past_deadline():
+                break
             if not (p.if_nothing_read and frame.found):
                 self._run(frame, p)
         s = frame.stats
         s.total_ms = 1e3 * (time.perf_counter() - t0)
         s.candidates, s.codes = len(frame.candidates), len(frame.found)
-        s.zbar_calls, s.zbar_px, s.exempt_calls = frame.budget.used_calls, frame.budget.used_px, frame.budget.exempt_calls
+        b = frame.budget
+        s.zbar_calls, s.zbar_px, s.exempt_calls, s.cut_short = b.used_calls, b.used_px, b.exempt_calls, b.cut_short
         self.last_stats, self.last_candidates = s, frame.candidates
         return frame.found
 
@@ -111,7 +116,7 @@ class Reader:
                 inside_ |= inside_many(code.corners, c)
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
-        triplets = find_triplets(fp, self.options.max_candidates, dark)
+        triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline)
         t2 = time.perf_counter()
         self._read_triplets(frame, ps, triplets)
         if not frame.budget.spent and self.options.lost_finders:
@@ -131,7 +136,8 @@ class Reader:
         left = ps.left_over()
         if not left or len(left) > 40:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
-        spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, ps.finder_like(i))
+        like = ps.finder_like if self.options.extra_passes else (lambda i: False)   # only extra passes ask
+        spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i))
                  for i in left]
         return outcome_of(spots, fp.module[left], fp.strength[left], p.window, scale)
 
@@ -173,7 +179,8 @@ class Reader:
                 order[pos:pos] = deferred
                 continue
             t = triplets[k]
-            if frame.budget.spent or failures >= o.max_failures + 2 * (len(found) - found_before):
+            if frame.budget.spent or failures >= o.max_failures + 2 * (len(found) - found_before) \
+                    or frame.budget.past_deadline():
                 break   # a scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & ps.used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped)

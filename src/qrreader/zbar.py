@@ -7,6 +7,8 @@ on a crop that the text pass has read.
 from __future__ import annotations
 
 import ctypes
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FuturesTimeout
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +30,7 @@ ZBAR_CFG_X_DENSITY = 0x100
 ZBAR_CFG_Y_DENSITY = 0x101
 ZBAR_DENSITY = 1
 _FOURCC_Y800 = 0x30303859
+_ABANDONED = 2            # timed-out scans that may still run while a new one starts
 
 
 def _japanese_run(text: str, n: int = 2) -> bool:
@@ -76,6 +79,7 @@ class ZBar:
     def __init__(self):
         if zw is None:
             raise BackendError(f"ZBar is not available (apt install libzbar0): {_IMPORT_ERROR}")
+        self._worker = None      # threads for calls with a timeout (made on the first)
 
     @staticmethod
     def _scanner(binary: bool):
@@ -115,8 +119,23 @@ class ZBar:
             zw.zbar_image_destroy(img)
             zw.zbar_image_scanner_destroy(scanner)
 
-    def read(self, crop: np.ndarray):
-        """(text, data bytes, ZBar points) of the symbol nearest the crop centre, or None."""
+    def read(self, crop: np.ndarray, timeout: float | None = None):
+        """(text, data bytes, ZBar points) of the symbol nearest the crop centre, or None. With a timeout
+        (seconds) the scan runs on this reader's worker thread and TimeoutError is raised when it takes
+        longer: ZBar cannot be stopped (on texture one crop can take 0.7 s, falsepositives-2/01 inverted),
+        so the call goes on in the background and its result is dropped. Up to _ABANDONED such calls
+        run on while new ones start; past that a new call waits for a free worker (CPU stays bounded)."""
+        if timeout is None:
+            return self._read(crop)
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(max_workers=_ABANDONED + 1, thread_name_prefix="qrreader-zbar")
+        job = self._worker.submit(self._read, np.array(crop, dtype=np.uint8, copy=True))
+        try:
+            return job.result(timeout=timeout)
+        except FuturesTimeout:
+            raise TimeoutError(f"ZBar took more than {1e3 * timeout:.0f} ms") from None
+
+    def _read(self, crop: np.ndarray):
         syms = self._scan(False, crop)
         if not syms:
             return None
