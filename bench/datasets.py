@@ -15,7 +15,7 @@ from typing import Dict, List, Optional, Tuple
 import cv2
 import numpy as np
 
-from scoring import Truth
+from bench.scoring import Truth
 
 TARGET_FORMATS = {"QRCode", "QR", "QRCodeModel2", "QRCodeModel1"}
 _FORMAT_RE = re.compile(r"format\s*=\s*([A-Za-z0-9_]+)")

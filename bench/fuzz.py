@@ -20,9 +20,9 @@ Generates inputs of five kinds and checks every answer:
 A crash is any exception other than ImageFormatError for invalid input (and any exception at all for a valid
 image). Usage:
 
-    .venv/bin/python bench/fuzz.py --seconds 600 [--seed 1] [--backend auto] [--kinds photos,codes]
+    .venv/bin/python -m bench.fuzz --seconds 600 [--seed 1] [--backend auto] [--kinds photos,codes]
                                    [--data ../shared/data] [--json out/fuzz.json]
-    .venv/bin/python bench/fuzz.py --replay photos:1:123     # one input again, with its description
+    .venv/bin/python -m bench.fuzz --replay photos:1:123     # one input again, with its description
 
 Exit status 1 when there was a crash, a false code or a wrong code.
 """
@@ -43,10 +43,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+import qrreader
 
-import qrreader  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 try:   # OpenCV's own warnings about broken files (the counts say what happened)
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)

@@ -68,7 +68,7 @@ if [ -n "$ICD_DIR" ]; then
 fi
 
 # --- 3-5. checks and timings
-export PYTHONPATH="$PWD/src:$PWD/bench:${PYTHONPATH:-}"
+export PYTHONPATH="$PWD/src:$PWD:${PYTHONPATH:-}"   # qrreader from this checkout, bench as a package
 exec "$PY" - <<'EOF'
 import os, statistics, sys, time
 import numpy as np
@@ -89,7 +89,7 @@ if not devs:
 def frames():
     out = []
     try:
-        from synth import make_frame
+        from bench.synth import make_frame
         try:
             import zxingcpp  # noqa: F401
             req = True

@@ -5,15 +5,13 @@ Every adapter takes an HxW uint8 grey image and returns a list of scoring.Report
 """
 from __future__ import annotations
 
-import sys
 from importlib import metadata
-from pathlib import Path
 from typing import Dict, List, Optional
 
 import cv2
 import numpy as np
 
-from scoring import Report
+from bench.scoring import Report
 
 KNOWN = ("qrreader-numpy", "qrreader-opencl", "qrreader", "zbar", "zxingcpp", "opencv")
 DEFAULT = "qrreader-numpy,qrreader-opencl,zbar,zxingcpp,opencv"
@@ -137,9 +135,6 @@ class OpenCV(Adapter):
 
 class QRReader(Adapter):
     def __init__(self, backend: str, params: Dict[str, object]):
-        src = Path(__file__).resolve().parent.parent / "src"
-        if src.is_dir() and str(src) not in sys.path:
-            sys.path.insert(0, str(src))  # benchmark the working tree
         try:
             import qrreader
         except Exception as e:

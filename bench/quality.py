@@ -3,9 +3,9 @@
 
 Usage (from the repository root):
 
-    .venv/bin/python bench/quality.py ../shared/data --out out/quality
-    .venv/bin/python bench/quality.py ../shared/data --readers zbar,zxingcpp,opencv --sets boofcv* --limit 30
-    .venv/bin/python bench/quality.py /some/other/folder/with/manifest.csv/files --readers qrreader-numpy
+    .venv/bin/python -m bench.quality ../shared/data --out out/quality
+    .venv/bin/python -m bench.quality ../shared/data --readers zbar,zxingcpp,opencv --sets boofcv* --limit 30
+    .venv/bin/python -m bench.quality /some/other/folder/with/manifest.csv/files --readers qrreader-numpy
 
 DATA is a folder with a manifest.csv, or with set folders that each hold one (columns file, n_codes,
 expected_texts, corners, category, notes).  Scoring (see bench/scoring.py and bench/README.md):
@@ -35,14 +35,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import anchors  # noqa: E402
-import datasets  # noqa: E402
-import peers  # noqa: E402
-from scoring import Report, Truth, score_image  # noqa: E402
+from bench import anchors, datasets, peers
+from bench.scoring import Report, Truth, score_image
 
 try:
     from tqdm import tqdm
@@ -322,7 +318,7 @@ def render(rows, meta) -> str:
     w("# qrreader quality benchmark\n")
     w(f"- machine: {meta['machine']}; load average at start {tuple(round(x, 2) for x in meta['load_at_start'])}"
       if meta["load_at_start"] else f"- machine: {meta['machine']}")
-    w(f"- command: `bench/quality.py {meta['args']}`")
+    w(f"- command: `python -m bench.quality {meta['args']}`")
     w(f"- wall time: {meta['wall_s']:.0f} s for {len(rows)} reader×image runs"
       + (f" (--limit {meta['limit']} per set)" if meta["limit"] else ""))
     for name, ver, det in meta["readers"]:

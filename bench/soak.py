@@ -7,7 +7,7 @@ checkerboard, text) - and records every QRCodeArray that comes back, the node's 
 /proc/PID/status, PID from the node's XML-RPC getPid) and its CPU time once a second.
 
     source .venv/bin/activate; source ws/devel/setup.bash
-    python bench/soak.py --frames 10000 --rate 20 [--encoding bgr8] [--backend auto] [--json out/soak.json]
+    python -m bench.soak --frames 10000 --rate 20 [--encoding bgr8] [--backend auto] [--json out/soak.json]
 
 Reports: frames published / answered (the node keeps only the newest frame, so a frame that arrives while
 it is busy is dropped, never queued), processed rate, latency (publish -> array) percentiles and its first
@@ -27,9 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import rosproc  # noqa: E402
-from rosproc import node_pid  # noqa: E402,F401  (test/ros/test_soak.py uses soak.node_pid)
+from bench import rosproc
+from bench.rosproc import node_pid  # noqa: F401  (test/ros/test_soak.py uses soak.node_pid)
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE_SECS = 200000            # header stamps: BASE_SECS + frame index (real_stamps=False)

@@ -11,9 +11,9 @@ A stage breakdown of qrreader (Reader.last_timing, and the OpenCL backend's own 
 OpenCL profiling events, readback, host post-processing) comes from extra rounds with a profiling queue, after
 the timed ones.
 
-    .venv/bin/python bench/speed.py                                # 1080p + 4K, 0/1/5 codes, all readers
-    .venv/bin/python bench/speed.py --sizes 1920x1080 --repeat 9 --readers qrreader-numpy,zxingcpp,zbar
-    .venv/bin/python bench/speed.py --photos ../shared/data/boofcv_qr_v3_dev/detection/close --photo-limit 4
+    .venv/bin/python -m bench.speed                                # 1080p + 4K, 0/1/5 codes, all readers
+    .venv/bin/python -m bench.speed --sizes 1920x1080 --repeat 9 --readers qrreader-numpy,zxingcpp,zbar
+    .venv/bin/python -m bench.speed --photos ../shared/data/boofcv_qr_v3_dev/detection/close --photo-limit 4
 
 Writes to --out (default bench/out/): speed.md (the tables, also printed), speed.png (bar chart), speed.csv
 (one row per frame x reader x round) and speed.json (everything).
@@ -33,11 +33,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(HERE.parent / "src"))   # benchmark the working tree
+from bench.synth import make_frame
 
-from synth import make_frame  # noqa: E402
+HERE = Path(__file__).resolve().parent
 
 PEERS = ("zxingcpp", "zbar", "opencv")
 IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")

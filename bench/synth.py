@@ -6,7 +6,7 @@ perspective warp and rotation, then a lighting gradient, Gaussian blur and senso
 a given (size, n_codes, seed). With require_zxing=True (default) a frame is regenerated with the next seed
 until zxing-cpp reads every code in it, so that every code is known to be readable by at least one peer.
 
-    .venv/bin/python bench/synth.py --size 1920x1080 --codes 5 --out /tmp/frame.png
+    .venv/bin/python -m bench.synth --size 1920x1080 --codes 5 --out /tmp/frame.png
 """
 from __future__ import annotations
 

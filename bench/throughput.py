@@ -8,8 +8,8 @@ publish call, as a camera driver stamps. Every QRCodeArray that comes back is ma
 header stamp (the node copies the image's stamp).
 
     source .venv/bin/activate; source ws/devel/setup.bash
-    python bench/throughput.py                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
-    python bench/throughput.py --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
+    python -m bench.throughput                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
+    python -m bench.throughput --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
 
 Reports per backend and encoding: frames published, answered (processed rate in Hz), dropped (published -
 answered, and the node's own counters from /diagnostics: received by its callback, processed, dropped
@@ -34,10 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import rosproc  # noqa: E402
-from soak import Soak  # noqa: E402
-from synth import make_frame  # noqa: E402
+from bench import rosproc
+from bench.soak import Soak
+from bench.synth import make_frame
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE = "qrreader_throughput"

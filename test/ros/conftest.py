@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -22,9 +21,9 @@ try:
 except ImportError as exc:  # not under the venv + ws/devel environment
     raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
 
+from bench.rosproc import free_port as _free_port, stop as _stop  # the bench scripts' process helpers
+
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "bench"))
-from rosproc import free_port as _free_port, stop as _stop  # noqa: E402  (the bench scripts' process helpers)
 
 
 def symbol_frame(qr, scale: int, size, at):

@@ -3,15 +3,12 @@ through a real node process, half of them with codes. No wrong or false code, th
 flat after the warm-up, and no backlog (the latency of the last frames no worse than that of the first).
 About 35 s.
 """
-import sys
-from pathlib import Path
 
 import pytest
 
 from conftest import NodeProcess
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-import soak  # noqa: E402
+from bench import soak
 
 
 @pytest.fixture(scope="module")

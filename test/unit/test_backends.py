@@ -13,8 +13,7 @@ import logging, sys
 logging.basicConfig(level=logging.WARNING, format="WARN %(message)s")
 {prelude}
 import numpy as np, qrreader
-sys.path.insert(0, {testdir!r})
-from conftest import render
+from conftest import render  # test/unit/conftest.py: python -c runs in test/unit, whose folder is on sys.path
 r = qrreader.Reader(backend="auto")
 print("BACKEND", r.backend_name)
 print("TEXT", [c.text for c in r.decode(render("fallback works", scale=4))])
@@ -27,9 +26,10 @@ except qrreader.BackendError as e:
 
 
 def probe(prelude="", env=None):
-    code = PROBE.format(prelude=prelude, testdir=str(Path(__file__).parent))
+    code = PROBE.format(prelude=prelude)
     e = dict(os.environ, **(env or {}))
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, timeout=120)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, timeout=120,
+                       cwd=Path(__file__).parent)
     assert p.returncode == 0, p.stderr
     return p.stdout, p.stderr
 

@@ -4,20 +4,14 @@ No shared data needed: everything runs on synthetic polygons and a generated ima
 """
 import csv
 import json
-import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-BENCH = Path(__file__).resolve().parents[2] / "bench"
-sys.path.insert(0, str(BENCH))
-
-import datasets  # noqa: E402
-import quality  # noqa: E402
-import scoring  # noqa: E402
-from scoring import Report, Truth, score_image  # noqa: E402
+from bench import datasets, quality, scoring
+from bench.scoring import Report, Truth, score_image
 
 
 def sq(x, y, s):

@@ -5,8 +5,6 @@ hypothesis draws arrays of any shape, dtype and memory layout: a valid image giv
 seeded slice of bench/fuzz.py's generators (mutated real photos, mutated files, segno codes with random
 payloads and flipped modules, frames without a code): no crash, no false code, no wrong code.
 """
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +14,7 @@ from hypothesis.extra import numpy as hnp
 
 import qrreader
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-import fuzz  # noqa: E402
+from bench import fuzz
 
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -6,16 +6,14 @@ is skipped. FOUND_AT_LEAST is what this sample reads (57 since 9fca989; 54 when 
 minus two for slack."""
 import json
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "bench"))
+from bench.scoring import Report, Truth, score_image
 
-from scoring import Report, Truth, score_image  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 DATA = Path(os.environ.get("QRREADER_SHARED_DATA", ROOT.parent / "shared" / "data")) / "boofcv_qr_v3_dev"
 FILES = (Path(__file__).parent / "quality_sample.txt").read_text().split()

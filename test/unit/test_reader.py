@@ -178,10 +178,7 @@ def test_generated_robot_frames_read_in_one_pass(numpy_reader, seed, n):
     """bench/synth.py's 1080p robot frames: every code read in the first pass, and the clutter's
     finder-like runs that are left over (no clean ring, no template match) cost no extra pass; the
     texture triplets of the 5-code frame (neighbouring modules too alike) no ZBar call."""
-    import sys
-    from pathlib import Path
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from synth import make_frame
+    from bench.synth import make_frame
     f = make_frame(1920, 1080, n, seed, require_zxing=False)
     got = numpy_reader.decode(f.grey)
     assert sorted(c.text for c in got) == sorted(f.texts)

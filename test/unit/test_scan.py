@@ -221,12 +221,9 @@ def test_a_stream_of_4k_frames_allocates_no_buffers_after_the_first(monkeypatch)
     """The frame, its scaled-down pass and the extra passes' boxes of two sizes: every size keeps its
     buffers (the generated 4K texture frame makes four boxes; with three sizes kept, most frames
     allocated a set anew)."""
-    import sys
-    from pathlib import Path
     import qrreader
     from qrreader import opencl
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from synth import make_frame
+    from bench.synth import make_frame
     frame = make_frame(3840, 2160, 0, 0).grey
     r = qrreader.Reader(backend="opencl")
     r.decode(frame)
