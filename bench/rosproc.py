@@ -46,11 +46,10 @@ def node_pid(node_name: str, caller: str = "/bench") -> int:
     return int(pid)
 
 
-@contextlib.contextmanager
-def master(log_dir: Path, caller: str):
-    """Starts roscore on a free port (environment set for it: ROS_MASTER_URI, ROS_IP, ROS_HOME = log_dir) and
-    makes this process the rospy node `caller` (once per process: rospy cannot re-init); yields the master's
-    URI. Log: log_dir/roscore.log. Stops roscore on exit."""
+def start_roscore(log_dir: Path) -> tuple[subprocess.Popen, str]:
+    """roscore on a free port in its own process group, the environment set for it (ROS_MASTER_URI, ROS_IP,
+    ROS_HOME = log_dir); returns (Popen, URI) once the master answers. Log: log_dir/roscore.log.
+    test/ros/conftest.py's roscore fixture and master() below both start theirs here."""
     import rosgraph
     log_dir.mkdir(parents=True, exist_ok=True)
     port = free_port()
@@ -60,17 +59,26 @@ def master(log_dir: Path, caller: str):
     with open(log_dir / "roscore.log", "w") as core_log:
         core = subprocess.Popen(["roscore", "-p", str(port)], stdout=core_log, stderr=subprocess.STDOUT,
                                 start_new_session=True)
-        try:
-            deadline = time.monotonic() + 30
-            while not rosgraph.is_master_online(uri):
-                if time.monotonic() > deadline or core.poll() is not None:
-                    raise RuntimeError(f"roscore did not come up: {(log_dir / 'roscore.log').read_text()[-2000:]}")
-                time.sleep(0.1)
-            import rospy
-            rospy.init_node(caller, disable_signals=True)
-            yield uri
-        finally:
+    deadline = time.monotonic() + 30
+    while not rosgraph.is_master_online(uri):
+        if time.monotonic() > deadline or core.poll() is not None:
             stop(core)
+            raise RuntimeError(f"roscore did not come up: {(log_dir / 'roscore.log').read_text()[-2000:]}")
+        time.sleep(0.1)
+    return core, uri
+
+
+@contextlib.contextmanager
+def master(log_dir: Path, caller: str):
+    """start_roscore(log_dir), and this process as the rospy node `caller` (once per process: rospy cannot
+    re-init); yields the master's URI. Stops roscore on exit."""
+    core, uri = start_roscore(log_dir)
+    try:
+        import rospy
+        rospy.init_node(caller, disable_signals=True)
+        yield uri
+    finally:
+        stop(core)
 
 
 @contextlib.contextmanager

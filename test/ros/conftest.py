@@ -5,7 +5,6 @@ Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import threading
 import time
@@ -21,7 +20,7 @@ try:
 except ImportError as exc:  # not under the venv + ws/devel environment
     raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
 
-from bench.rosproc import free_port as _free_port, stop as _stop  # the bench scripts' process helpers
+from bench.rosproc import start_roscore as _start_roscore, stop as _stop  # the bench scripts' helpers
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -41,23 +40,9 @@ def symbol_frame(qr, scale: int, size, at):
 
 @pytest.fixture(scope="session")
 def roscore(tmp_path_factory):
-    port = _free_port()
-    uri = f"http://127.0.0.1:{port}"
-    ros_home = tmp_path_factory.mktemp("ros_home")
-    os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1", ROS_HOME=str(ros_home))
-    os.environ.pop("ROS_HOSTNAME", None)
-    log = open(ros_home / "roscore.log", "w")
-    proc = subprocess.Popen(["roscore", "-p", str(port)], stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    deadline = time.monotonic() + 30
-    while not rosgraph.is_master_online(uri):
-        if proc.poll() is not None or time.monotonic() > deadline:
-            _stop(proc)
-            raise RuntimeError(f"roscore did not come up: {(ros_home / 'roscore.log').read_text()}")
-        time.sleep(0.1)
+    proc, uri = _start_roscore(tmp_path_factory.mktemp("ros_home"))
     yield uri
     _stop(proc)
-    log.close()
 
 
 @pytest.fixture(scope="session")
