@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
+import multiprocessing as mp
 import os
 import sys
 import time
@@ -75,6 +77,13 @@ def frames(path: Path):
         yield None, load_image(path)
 
 
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="qrreader", description=__doc__)
     ap.add_argument("paths", nargs="+", metavar="PATH", help="image files, folders (recursive) or videos")
@@ -83,16 +92,22 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=int, default=None, help="threshold window in px (odd); default scales with the image")
     ap.add_argument("-C", type=int, default=10, help="threshold offset in grey levels (default 10)")
     ap.add_argument("--json", action="store_true", help="one JSON line per image (per frame for videos)")
+    ap.add_argument("-j", "--jobs", type=int, default=_cores(),
+                    help="worker processes for several files, each with its own Reader; output in the same order "
+                         "as with 1 (default: the number of cores, here %(default)s)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)  # silent: we report unreadable files ourselves
 
     from . import Reader
     from .errors import QRReaderError
+    reader_kwargs = dict(backend=args.backend, device=args.device, window=args.window, C=args.C)
     try:
-        reader = Reader(backend=args.backend, device=args.device, window=args.window, C=args.C)
+        reader = Reader(**reader_kwargs)  # also checks the options before any worker starts
     except (QRReaderError, ValueError) as exc:
         print(f"qrreader: {exc}", file=sys.stderr)
         return 2
@@ -102,23 +117,73 @@ def main(argv=None) -> int:
     if not args.no_progress and len(files) > 1 and sys.stderr.isatty():
         from tqdm import tqdm
         bar = tqdm(total=len(files), unit="file", file=sys.stderr)
+    jobs = min(args.jobs, len(files))
     failed = 0
-    for path in files:
-        try:
-            for index, img in frames(path):
-                t = time.perf_counter()
-                codes = reader.decode(img)
-                ms = 1e3 * (time.perf_counter() - t)
-                _print(path, index, codes, ms, args.json)
-        except (OSError, QRReaderError) as exc:
-            failed += 1
-            msg = f"qrreader: {path}: {exc}"
-            (bar.write(msg, file=sys.stderr) if bar else print(msg, file=sys.stderr))
-        if bar:
-            bar.update(1)
+    with contextlib.ExitStack() as stack:
+        if jobs > 1:
+            # spawn, not fork: a forked child would share this process's OpenCL context (test_cli.py::test_jobs_*)
+            pool = stack.enter_context(mp.get_context("spawn").Pool(jobs, _worker_init, (reader_kwargs,)))
+            results = pool.imap(_read_file, files)   # ordered: the output of --jobs 1
+        else:
+            results = (_read_file(path, reader, lambda index, codes, ms: _print(path, index, codes, ms, args.json))
+                       for path in files)
+        for path, (done, error) in zip(files, results):
+            if jobs > 1:
+                if isinstance(error, _SetUpError):
+                    print(f"qrreader: {error}", file=sys.stderr)
+                    return 2
+                for index, codes, ms in done:
+                    _print(path, index, codes, ms, args.json)
+            if error is not None:
+                failed += 1
+                msg = f"qrreader: {path}: {error}"
+                (bar.write(msg, file=sys.stderr) if bar else print(msg, file=sys.stderr))
+            if bar:
+                bar.update(1)
     if bar:
         bar.close()
     return 1 if failed else 0
+
+
+class _SetUpError(str):
+    """A worker's Reader could not be made (the parent's could): the run stops with exit code 2."""
+
+
+_worker_reader = None
+
+
+def _worker_init(reader_kwargs):
+    global _worker_reader
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
+    if hasattr(cv2, "setLogLevel"):
+        cv2.setLogLevel(0)
+    from . import Reader
+    try:
+        _worker_reader = Reader(**reader_kwargs)
+    except Exception as exc:  # noqa: BLE001 - reported by the parent, which then stops
+        _worker_reader = _SetUpError(exc)
+
+
+def _read_file(path, reader=None, emit=None):
+    """([(frame index or None, codes, ms), ...], error message or None) of one file; emit(index, codes, ms) is
+    called per frame as it is read (in-process), else the frames are returned (worker process)."""
+    from .errors import QRReaderError
+    reader = _worker_reader if reader is None else reader
+    if isinstance(reader, _SetUpError):
+        return [], reader
+    done = []
+    try:
+        for index, img in frames(path):
+            t = time.perf_counter()
+            codes = reader.decode(img)
+            ms = 1e3 * (time.perf_counter() - t)
+            if emit:
+                emit(index, codes, ms)
+            else:
+                done.append((index, codes, ms))
+    except (OSError, QRReaderError) as exc:
+        return done, str(exc)
+    return done, None
 
 
 def _print(path, index, codes, ms, as_json):

@@ -72,3 +72,23 @@ def test_human_readable_output_and_opencl_backend():
     assert p.returncode == 0, p.stderr
     assert len(p.stdout.strip().splitlines()) == 4
     assert "SIGMON" in p.stdout
+
+
+def test_jobs_2_prints_what_jobs_1_prints_in_the_same_order(files):
+    """Worker processes (each its own Reader) for a folder: the same lines, errors per file, exit code 1."""
+    one = run("--jobs", "1", "--backend", "numpy", files)
+    two = run("--jobs", "2", "--backend", "numpy", files)
+    assert one.returncode == two.returncode == 1          # broken.png
+    assert one.stdout and two.stdout == one.stdout
+    assert two.stderr == one.stderr and "broken.png" in two.stderr
+    j1 = [json.loads(line) for line in run("--jobs", "1", "--json", "--backend", "numpy", files).stdout.splitlines()]
+    j2 = [json.loads(line) for line in run("--jobs", "2", "--json", "--backend", "numpy", files).stdout.splitlines()]
+    for r in j1 + j2:
+        assert r.pop("ms") >= 0
+    assert j2 == j1 and [r.get("frame") for r in j2 if r["file"].endswith("clip.avi")] == [0, 1, 2, 3, 4]
+
+
+def test_jobs_bad_values_are_refused(files):
+    assert run("--jobs", "0", files).returncode == 2
+    p = run("--jobs", "2", "--backend", "opencl", "--device", "no-such-device", files)
+    assert p.returncode == 2 and "no-such-device" in p.stderr and p.stdout == ""
