@@ -6,6 +6,7 @@ A set is a folder with a ``manifest.csv`` (columns ``file, n_codes, expected_tex
 from __future__ import annotations
 
 import csv
+import fnmatch
 import json
 import re
 from dataclasses import dataclass, field
@@ -138,6 +139,29 @@ def read_manifest(set_name: str, set_dir, text_rule: str = "auto") -> DataSet:
     return ds
 
 
+def load_sets(roots, set_patterns, text_rule, log) -> List[DataSet]:
+    """The sets under each root whose names match one of set_patterns (globs; all when empty), each folder once;
+    log(message) gets the manifests' problems."""
+    sets = []
+    seen = set()
+    for root in roots:
+        found = find_sets(root)
+        if not found:
+            log(f"warning: no manifest.csv in {root} or its sub-folders")
+        for name, d in found:
+            if set_patterns and not any(fnmatch.fnmatch(name, p) for p in set_patterns):
+                continue
+            key = str(Path(d).resolve())
+            if key in seen:
+                continue
+            seen.add(key)
+            ds = read_manifest(name, d, text_rule)
+            for p in ds.problems:
+                log("manifest: " + p)
+            sets.append(ds)
+    return sets
+
+
 def subsample(items: List[Item], limit: Optional[int]) -> List[Item]:
     """First `limit` items taken round-robin over the categories (so a quick run still covers every category)."""
     if not limit or limit >= len(items):
@@ -176,3 +200,36 @@ def rotate(img: np.ndarray, degrees: int) -> np.ndarray:
     if degrees % 360 == 0:
         return img
     return np.ascontiguousarray(cv2.rotate(img, codes[degrees % 360]))
+
+
+def parse_size(text: str) -> Optional[Tuple[int, int]]:
+    """'1920x1080' -> (1920, 1080); 'native' -> None. Raises ValueError otherwise."""
+    text = text.strip().lower()
+    if text == "native":
+        return None
+    w, sep, h = text.partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+        raise ValueError(f"size must be WxH or 'native', got {text!r}")
+    return int(w), int(h)
+
+
+def fit(img: np.ndarray, size: Optional[Tuple[int, int]]) -> Tuple[np.ndarray, float, float]:
+    """img scaled down (cv2.INTER_AREA, never up) to fit a WxH camera frame in either orientation (the long side
+    within max(W, H), the short within min(W, H)), as a camera of that resolution would see the scene; returns
+    (image, sx, sy), the factors that map label coordinates. size None: the image as it is."""
+    h, w = img.shape[:2]
+    if size is None:
+        return img, 1.0, 1.0
+    s = min(1.0, max(size) / max(w, h), min(size) / min(w, h))
+    if s >= 1.0:
+        return img, 1.0, 1.0
+    nw, nh = max(1, round(w * s)), max(1, round(h * s))
+    return np.ascontiguousarray(cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA)), nw / w, nh / h
+
+
+def scale_truth(truth: Truth, sx: float, sy: float) -> Truth:
+    """The truth of a scaled image: corner labels scaled alike (texts unchanged)."""
+    if not truth.corners or (sx == 1.0 and sy == 1.0):
+        return truth
+    corners = [np.asarray(c, np.float64) * (sx, sy) for c in truth.corners]
+    return Truth(truth.n_codes, list(truth.texts), corners, truth.text_rule)

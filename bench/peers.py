@@ -5,8 +5,12 @@ Every adapter takes an HxW uint8 grey image and returns a list of scoring.Report
 """
 from __future__ import annotations
 
+import json
+import signal
+import time
+from dataclasses import dataclass, field
 from importlib import metadata
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import cv2
 import numpy as np
@@ -92,19 +96,25 @@ class ZXingCpp(Adapter):
     3.x BarcodeFormat.QRCode also admits Micro QR and rMQR."""
     name = "zxingcpp"
 
-    def __init__(self):
+    OPTIONS = ("try_rotate", "try_downscale", "try_invert", "is_pure")  # read_barcodes' bool keywords (3.x)
+
+    def __init__(self, **options):
         try:
             import zxingcpp
         except Exception as e:
             raise Unavailable(f"zxingcpp: {e}") from None
-        self._z = zxingcpp
-        self.version = f"zxing-cpp {_version('zxing-cpp')}"
+        bad = sorted(set(options) - set(self.OPTIONS))
+        if bad or not all(isinstance(v, bool) for v in options.values()):
+            raise Unavailable(f"zxingcpp options are booleans among {', '.join(self.OPTIONS)}; got {options}")
+        self._z, self._options = zxingcpp, options
+        self.version = f"zxing-cpp {_version('zxing-cpp')}" + "".join(f" {k}={v}" for k, v in options.items())
 
     def decode(self, grey):
         out = []
         # TextMode.Plain: the decoded text as is (the default HRI mode writes control characters as "<SOH>" and GS1
         # data as "(01)..."), which is what the sets' expected texts (zxing-cpp's own .txt files) hold
-        for b in self._z.read_barcodes(grey, formats=self._z.BarcodeFormat.QRCode, text_mode=self._z.TextMode.Plain):
+        for b in self._z.read_barcodes(grey, formats=self._z.BarcodeFormat.QRCode, text_mode=self._z.TextMode.Plain,
+                                       **self._options):
             p = b.position
             poly = np.array([(q.x, q.y) for q in (p.top_left, p.top_right, p.bottom_right, p.bottom_left)],
                             dtype=np.float64)
@@ -193,9 +203,140 @@ def make(name: str, backend: str = "auto", params: Optional[Dict[str, object]] =
     raise Unavailable(f"unknown reader {name!r} (known: {', '.join(KNOWN)})")
 
 
+def split_specs(text: str) -> List[str]:
+    """Reader specs from a comma list: 'zbar,qrreader:effort=fast,deadline_ms=200,zxingcpp' ->
+    ['zbar', 'qrreader:effort=fast,deadline_ms=200', 'zxingcpp'] (a token with '=' and no ':' belongs to the
+    spec before it; reader names hold no '=')."""
+    out: List[str] = []
+    for tok in (t.strip() for t in text.split(",")):
+        if not tok:
+            continue
+        if "=" in tok and ":" not in tok and out:
+            out[-1] += "," + tok
+        else:
+            out.append(tok)
+    return out
+
+
+def parse_spec(spec: str) -> Tuple[str, Dict[str, object]]:
+    """'qrreader:effort=fast,deadline_ms=200' -> ('qrreader', {'effort': 'fast', 'deadline_ms': 200})."""
+    name, _, rest = spec.partition(":")
+    return name.strip(), parse_params([p for p in rest.split(",") if p.strip()])
+
+
+# zxing-cpp's Python binding has no try_harder: its fast set-up turns off the three extra searches instead
+ALIASES = {"zxingcpp-fast": "zxingcpp:try_rotate=false,try_downscale=false,try_invert=false"}
+
+
+def make_spec(spec: str) -> Adapter:
+    """The adapter of a reader spec, named by the spec: qrreader[-numpy|-opencl][:KEY=VALUE,...] (keywords of
+    qrreader.Reader, backend included), zxingcpp[:try_rotate=false,...] (read_barcodes' options), zbar, opencv,
+    or an ALIASES name."""
+    label = spec if spec in ALIASES else None
+    spec = ALIASES.get(spec, spec)
+    try:
+        name, params = parse_spec(spec)
+    except ValueError as e:
+        raise Unavailable(f"reader spec {spec!r}: {e}") from None
+    if name in ("zbar", "opencv") and params:
+        raise Unavailable(f"reader {name} takes no options (got {spec!r})")
+    if name == "zxingcpp":
+        a = ZXingCpp(**params)
+    elif name == "qrreader":
+        a = QRReader(str(params.pop("backend", "auto")), params)
+    else:
+        a = make(name, params=params)
+    a.name = label or spec
+    return a
+
+
 def warm_up_image() -> np.ndarray:
     """A small clean code, to run each reader once before timing (kernel builds, lazy imports)."""
     enc = cv2.QRCodeEncoder.create()
     q = enc.encode("qrreader warm-up")
     q = cv2.resize(q, None, fx=4, fy=4, interpolation=cv2.INTER_NEAREST)
     return np.ascontiguousarray(cv2.copyMakeBorder(q, 40, 40, 40, 40, cv2.BORDER_CONSTANT, value=255))
+
+
+# ------------------------------------------------------------------ timed calls (the same for every reader)
+
+class ImageTimeout(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise ImageTimeout("timed out")
+
+
+def install_alarm():
+    """SIGALRM raises ImageTimeout: the --timeout of run_reader / timed_decode (a Python-level alarm, which
+    cannot interrupt a C call)."""
+    if hasattr(signal, "SIGALRM"):
+        signal.signal(signal.SIGALRM, _alarm)
+
+
+def one_line(e: BaseException) -> str:
+    return " ".join(f"{type(e).__name__}: {e}".split())[:300]
+
+
+@dataclass
+class Call:
+    reports: List[Report] = field(default_factory=list)
+    ms: float = float("nan")       # wall time, time.perf_counter
+    cpu_ms: float = float("nan")   # this process's CPU time, every thread (PoCL's, OpenCV's pool) included
+    error: str = ""
+
+
+def timed_decode(adapter, img, timeout_s=0.0) -> Call:
+    """adapter.decode(img) timed (wall and process CPU); never raises: an error is a miss with its message."""
+    use_alarm = timeout_s and hasattr(signal, "setitimer")
+    c0, t0 = time.process_time(), time.perf_counter()
+    try:
+        if use_alarm:
+            signal.setitimer(signal.ITIMER_REAL, timeout_s)
+        reports, err = adapter.decode(img), ""
+    except Exception as e:  # one reader failing on one image is a miss, never an abort
+        reports, err = [], one_line(e)
+    finally:
+        if use_alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    t1, c1 = time.perf_counter(), time.process_time()
+    return Call(reports, (t1 - t0) * 1e3, (c1 - c0) * 1e3, err)
+
+
+def run_reader(adapter, img, timeout_s):
+    """(reports, ms, error) — never raises."""
+    c = timed_decode(adapter, img, timeout_s)
+    return c.reports, c.ms, c.error
+
+
+def run_detect(adapter, img, timeout_s):
+    use_alarm = timeout_s and hasattr(signal, "setitimer")
+    try:
+        if use_alarm:
+            signal.setitimer(signal.ITIMER_REAL, timeout_s)
+        return adapter.detect(img), ""
+    except Exception as e:
+        return None, "detect: " + one_line(e)
+    finally:
+        if use_alarm:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+def parse_value(v: str):
+    """JSON where it parses (numbers, true/false/null, quoted strings), else the string itself."""
+    try:
+        return json.loads(v)
+    except json.JSONDecodeError:
+        return v
+
+
+def parse_params(pairs) -> Dict[str, object]:
+    """["KEY=VALUE", ...] -> {KEY: parse_value(VALUE)}."""
+    params = {}
+    for p in pairs or []:
+        k, sep, v = p.partition("=")
+        if not sep or not k.strip():
+            raise ValueError(f"expected KEY=VALUE, got {p!r}")
+        params[k.strip()] = parse_value(v.strip())
+    return params

@@ -22,11 +22,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import fnmatch
 import json
 import os
 import platform
-import signal
 import statistics
 import sys
 import time
@@ -38,6 +36,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from bench import anchors, datasets, peers
+from bench.peers import run_detect, run_reader
 from bench.scoring import Report, Truth, score_image
 
 try:
@@ -47,14 +46,6 @@ except ImportError:  # pragma: no cover
 
 
 # ------------------------------------------------------------------ running
-
-class ImageTimeout(Exception):
-    pass
-
-
-def _alarm(signum, frame):
-    raise ImageTimeout("timed out")
-
 
 @dataclass
 class Row:
@@ -76,76 +67,10 @@ class Row:
     texts: List[str] = field(default_factory=list)
 
 
-def _one_line(e: BaseException) -> str:
-    return " ".join(f"{type(e).__name__}: {e}".split())[:300]
-
-
-def run_reader(adapter, img, timeout_s):
-    """(reports, ms, error) — never raises."""
-    use_alarm = timeout_s and hasattr(signal, "setitimer")
-    t0 = time.perf_counter()
-    try:
-        if use_alarm:
-            signal.setitimer(signal.ITIMER_REAL, timeout_s)
-        reports = adapter.decode(img)
-        return reports, (time.perf_counter() - t0) * 1e3, ""
-    except Exception as e:  # one reader failing on one image is a miss, never an abort
-        return [], (time.perf_counter() - t0) * 1e3, _one_line(e)
-    finally:
-        if use_alarm:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-
-
-def run_detect(adapter, img, timeout_s):
-    use_alarm = timeout_s and hasattr(signal, "setitimer")
-    try:
-        if use_alarm:
-            signal.setitimer(signal.ITIMER_REAL, timeout_s)
-        return adapter.detect(img), ""
-    except Exception as e:
-        return None, "detect: " + _one_line(e)
-    finally:
-        if use_alarm:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-
-
-def parse_params(pairs):
-    params = {}
-    for p in pairs or []:
-        k, _, v = p.partition("=")
-        try:
-            params[k] = json.loads(v)
-        except json.JSONDecodeError:
-            params[k] = v
-    return params
-
-
-def load_sets(roots, set_patterns, text_rule, log):
-    sets = []
-    seen = set()
-    for root in roots:
-        found = datasets.find_sets(root)
-        if not found:
-            log(f"warning: no manifest.csv in {root} or its sub-folders")
-        for name, d in found:
-            if set_patterns and not any(fnmatch.fnmatch(name, p) for p in set_patterns):
-                continue
-            key = str(Path(d).resolve())
-            if key in seen:
-                continue
-            seen.add(key)
-            ds = datasets.read_manifest(name, d, text_rule)
-            for p in ds.problems:
-                log("manifest: " + p)
-            sets.append(ds)
-    return sets
-
-
 def run(args, log=print):
-    if hasattr(signal, "SIGALRM"):
-        signal.signal(signal.SIGALRM, _alarm)
+    peers.install_alarm()
     readers, unavailable = [], {}
-    params = parse_params(args.param)
+    params = peers.parse_params(args.param)
     for name in [r.strip() for r in args.readers.split(",") if r.strip()]:
         try:
             a = peers.make(name, args.backend, params)
@@ -165,7 +90,7 @@ def run(args, log=print):
     rotations = [int(r) % 360 for r in str(args.rotations).split(",") if r.strip() != ""] or [0]
     if 0 not in rotations:
         rotations = [0] + rotations
-    sets = load_sets(args.data, [p for p in (args.sets or "").split(",") if p], args.text_rule, log)
+    sets = datasets.load_sets(args.data, [p for p in (args.sets or "").split(",") if p], args.text_rule, log)
     for ds in sets:
         ds.items = datasets.subsample(ds.items, args.limit)
 
