@@ -110,6 +110,7 @@ def run(args, log):
                                       args.limit)
     groups = group_names(sets)
     cells: Dict[tuple, Cell] = defaultdict(Cell)   # (group, size, reader) -> Cell
+    scaled: Dict[tuple, int] = defaultdict(int)    # (group, size) -> images scaled down at that size
     rows, problems = [], []
     total = sum(len(ds.items) for ds in sets)
     bar = tqdm(total=total, unit="img", file=sys.stderr, disable=args.quiet) if tqdm else None
@@ -127,6 +128,7 @@ def run(args, log):
             for size_label, size in sizes:
                 img, sx, sy = datasets.fit(grey0, size)
                 truth = datasets.scale_truth(it.truth, sx, sy)
+                scaled[(groups[(ds.name, it.kind)], size_label)] += int(img is not grey0)
                 variants = [("", img)]
                 if it.kind == "empty" and not args.no_inverted:
                     variants.append((" inverted", np.ascontiguousarray(255 - img)))
@@ -153,7 +155,7 @@ def run(args, log):
                 sets=[(ds.name, len(ds.items)) for ds in sets], problems=problems + [p for ds in sets for p in ds.problems],
                 wall_s=time.perf_counter() - t_start, excluded=sorted(excluded), limit=args.limit,
                 args=getattr(args, "argv_text", ""), machine=machine(), commit=commit(),
-                load=os.getloadavg() if hasattr(os, "getloadavg") else None)
+                load=os.getloadavg() if hasattr(os, "getloadavg") else None, scaled=dict(scaled))
     return cells, rows, meta
 
 
@@ -210,6 +212,10 @@ def render(cells, meta) -> str:
                 continue
             c0 = cells[(g, size, present[0])]
             empty = c0.n == 0
+            base = g.replace(" inverted", "")
+            if size != "native" and "native" in meta["sizes"] and not meta["scaled"].get((base, size)):
+                w(f"## {g}, {size}: no image needed scaling, the figures at native size hold\n")
+                continue
             w(f"## {g}, {size} ({c0.images} images" + ("" if empty else f", {c0.n} codes") + ")\n")
             ref = cells.get((g, size, REFERENCE))
             if empty:

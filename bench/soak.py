@@ -186,6 +186,9 @@ class Soak:
         for i, (t, since_stamp, texts) in sorted(self.results.items()):
             want = self.templates[i % len(self.templates)][1]
             lat.append(since_stamp if self.real_stamps else t - self.t_pub[i])
+            if want is None:   # a real photo without texts (throughput.py --photos): codes counted, not checked
+                codes["unchecked"] = codes.get("unchecked", 0) + len(texts)
+                continue
             got = set(texts)
             codes["expected"] += len(want)
             codes["read"] += len(got & want)

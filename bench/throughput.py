@@ -10,6 +10,12 @@ header stamp (the node copies the image's stamp).
     source .venv/bin/activate; source ws/devel/setup.bash
     python -m bench.throughput                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
     python -m bench.throughput --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
+    python -m bench.throughput --photos ../shared/data/boofcv_qr_v3_dev --seconds 20 --backends default \
+        --node-param effort=balanced                              # real photos fitted to 1920x1080, in turn
+
+With --photos DIR the frames are real photos (the first --photo-limit, fitted to --size as bench/front.py fits
+them: INTER_AREA, never up, so a 4:3 photo is 1440x1080), published in turn; their texts are not known, so
+the codes column counts the codes reported. --node-param KEY=VALUE passes _KEY:=VALUE to the node.
 
 Reports per backend and encoding: frames published, answered (processed rate in Hz), dropped (published -
 answered, and the node's own counters from /diagnostics: received by its callback, processed, dropped
@@ -34,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import rosproc
+from bench import datasets, rosproc
 from bench.soak import Soak
 from bench.synth import make_frame
 
@@ -46,23 +52,53 @@ COUNTERS = {"received": "frames received", "processed": "frames processed",
 
 def make_templates(width, height, encoding, per_count=3, counts=(0, 1, 5), seed=0):
     """[(sensor_msgs/Image without header, frozenset of texts)], code counts in turn: 0, 1, 5, 0, 1, 5, ..."""
-    import cv2
-    from sensor_msgs.msg import Image
     out = []
     for k in range(per_count):
         for n in counts:
             f = make_frame(width, height, n, seed + 100 * k + n)
-            if encoding == "mono8":
-                data, step = f.grey, width
-            elif encoding == "bgr8":
-                data, step = cv2.cvtColor(f.grey, cv2.COLOR_GRAY2BGR), 3 * width
-            elif encoding == "rgb8":
-                data, step = cv2.cvtColor(f.grey, cv2.COLOR_GRAY2RGB), 3 * width
-            else:
-                raise ValueError(f"encoding mono8, bgr8 or rgb8, not {encoding!r}")
-            out.append((Image(height=height, width=width, encoding=encoding, step=step, data=data.tobytes()),
-                        frozenset(f.texts)))
+            out.append((to_image(f.grey, encoding), frozenset(f.texts)))
     return out
+
+
+def to_image(grey, encoding):
+    """sensor_msgs/Image (no header) of a grey frame in the given encoding."""
+    import cv2
+    from sensor_msgs.msg import Image
+    h, w = grey.shape
+    if encoding == "mono8":
+        data, step = grey, w
+    elif encoding in ("bgr8", "rgb8"):
+        data, step = cv2.cvtColor(grey, cv2.COLOR_GRAY2BGR), 3 * w   # grey: the same bytes in either order
+    else:
+        raise ValueError(f"encoding mono8, bgr8 or rgb8, not {encoding!r}")
+    return Image(height=h, width=w, encoding=encoding, step=step, data=np.ascontiguousarray(data).tobytes())
+
+
+def photo_templates(folder, size, encoding, limit=0):
+    """Real photos of a folder fitted to size (datasets.fit: INTER_AREA, never up, either orientation) as
+    [(Image, None)] (None: no texts to check) and the number of labelled codes in them. A folder with a
+    manifest.csv gives its QR Code rows (category 'many' left out; --photo-limit round-robin over categories),
+    any other folder its image files, sorted."""
+    folder = Path(folder)
+    if (folder / "manifest.csv").is_file():
+        ds = datasets.read_manifest(folder.name, folder)
+        items = datasets.subsample([it for it in ds.items if it.targeted and it.category != "many"], limit)
+        paths = [(it.path, len(it.truth.corners) if it.truth.corners else it.truth.n_codes) for it in items]
+    else:
+        ext = {".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff"}
+        paths = [(f, 0) for f in sorted(folder.rglob("*")) if f.suffix.lower() in ext][:limit or None]
+    out, labelled = [], 0
+    for path, n in paths:
+        try:
+            grey = datasets.fit(datasets.load_grey(path), size)[0]
+        except OSError as e:
+            print(f"unreadable, skipped: {e}", file=sys.stderr)
+            continue
+        out.append((to_image(grey, encoding), None))
+        labelled += n
+    if not out:
+        raise SystemExit(f"throughput: no readable photo in {folder}")
+    return out, labelled
 
 
 class Diagnostics:
@@ -137,6 +173,14 @@ def run_one(templates, pid, alive, diag, rate, frames, warmup):
     return rep
 
 
+def codes_cell(rep):
+    c = rep["codes"]
+    if "labelled_codes_per_cycle" in rep:   # photos: reported codes, their texts not known
+        return (f"{c.get('unchecked', 0)} reported in the answered frames ({rep['labelled_codes_per_cycle']} "
+                f"labelled in one cycle of {rep['photos']} photos)")
+    return f"{c['read']}/{c['expected']} ({c['wrong']} wrong, {c['false']} false)"
+
+
 def summary(rep):
     lat, c, n = rep["latency_ms"], rep["codes"], rep["node_counters"]
     return (f"{rep['backend']} {rep['size']} {rep['encoding']} at {rep['rate_target_hz']:g} Hz, "
@@ -144,7 +188,7 @@ def summary(rep):
             f"({rep['rate_processed_hz']} Hz), {rep['dropped']} dropped (node: {n['received']} received, "
             f"{n['dropped']} dropped in its mailbox, {n['lost_before_callback']} never reached it); latency "
             f"stamp->arrival p50 {lat['p50']} / p90 {lat['p90']} / p99 {lat['p99']} / max {lat['max']} ms; "
-            f"codes {c['read']}/{c['expected']} read, {c['missed']} missed, {c['wrong']} wrong, {c['false']} false; "
+            f"codes {codes_cell(rep)}; "
             f"node CPU {rep['node_cpu_pct']} %, publisher CPU {rep['publisher_cpu_pct']} %, decode "
             f"{rep['node_decode_ms_median_of_5s_windows']} ms, node's own latency (stamp->publish) "
             f"{rep['node_latency_ms_median_of_5s_windows']} ms; load {rep['loadavg_start'][0]} -> "
@@ -152,11 +196,11 @@ def summary(rep):
 
 
 def table_row(rep):
-    lat, c = rep["latency_ms"], rep["codes"]
+    lat = rep["latency_ms"]
     return (f"| {rep['backend']} | {rep['encoding']} | {rep['frames_published']} | {rep['rate_processed_hz']} Hz | "
             f"{rep['dropped']} ({100 * rep['dropped'] / max(rep['frames_published'], 1):.0f} %) | "
-            f"{lat['p50']} / {lat['p90']} / {lat['p99']} / {lat['max']} ms | {c['read']}/{c['expected']} "
-            f"({c['wrong']} wrong, {c['false']} false) | {rep['node_cpu_pct']} % | "
+            f"{lat['p50']} / {lat['p90']} / {lat['p99']} / {lat['max']} ms | {codes_cell(rep)} | "
+            f"{rep['node_cpu_pct']} % | "
             f"{rep['loadavg_start'][0]} / {rep['loadavg_end'][0]} |")
 
 
@@ -166,31 +210,52 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=30.0, help="frames per second (default 30)")
     ap.add_argument("--seconds", type=float, default=60.0, help="per backend and encoding (default 60)")
     ap.add_argument("--warmup", type=int, default=30, help="frames sent first and not counted (default 30)")
-    ap.add_argument("--backends", default="opencl,numpy", help="comma list of auto, opencl, numpy")
+    ap.add_argument("--backends", default="opencl,numpy",
+                    help="comma list of auto, opencl, numpy, default (no ~backend: the node's own default)")
+    ap.add_argument("--photos", type=Path, help="replay the real photos of this folder (fitted to --size) instead of "
+                    "generated frames, e.g. ../shared/data/boofcv_qr_v3_dev")
+    ap.add_argument("--photo-limit", type=int, default=60, help="at most N photos (0: all; default 60, ~5 MB each "
+                    "as a 1080p bgr8 message)")
+    ap.add_argument("--node-param", action="append", default=[], metavar="KEY=VALUE",
+                    help="a private parameter of the node (_KEY:=VALUE), e.g. effort=balanced; repeatable")
     ap.add_argument("--encodings", default="bgr8", help="comma list of bgr8, rgb8, mono8")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--log-dir", type=Path, default=Path("/tmp/qrreader-throughput"))
     args = ap.parse_args(argv)
-    w, h = (int(v) for v in args.size.lower().split("x"))
+    try:
+        w, h = datasets.parse_size(args.size) or (0, 0)
+        node_params = [f"_{k}:={v}" for k, v in (p.split("=", 1) for p in args.node_param)]
+    except ValueError as e:
+        ap.error(f"{e} (--size WxH, --node-param KEY=VALUE)")
     frames = int(round(args.seconds * args.rate))
     commit = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True,
                             text=True).stdout.strip()
     out = {"size": args.size, "rate_hz": args.rate, "frames": frames, "commit": commit, "nproc": os.cpu_count(),
+           "photos": str(args.photos) if args.photos else None, "node_params": args.node_param,
            "loadavg_start": [round(v, 2) for v in os.getloadavg()], "runs": []}
     bad = False
     with rosproc.master(args.log_dir, "throughput"):
         diag = Diagnostics(NODE)
-        templates = {e: make_templates(w, h, e) for e in args.encodings.split(",")}
+        labelled = None
+        if args.photos:
+            templates = {}
+            for e in args.encodings.split(","):
+                templates[e], labelled = photo_templates(args.photos, (w, h), e, args.photo_limit)
+        else:
+            templates = {e: make_templates(w, h, e) for e in args.encodings.split(",")}
         for backend in args.backends.split(","):
             log = args.log_dir / f"node-{backend}.log"
-            node_args = ["image:=/tp/image", "qr_codes:=/tp/qr_codes", f"_backend:={backend}", "_stats_period:=0",
-                         "_use_camera_info:=false"]
+            node_args = ["image:=/tp/image", "qr_codes:=/tp/qr_codes", "_stats_period:=0",
+                         "_use_camera_info:=false"] + ([] if backend == "default" else [f"_backend:={backend}"])
+            node_args += node_params
             with rosproc.node(log, NODE, node_args) as (node, pid):
                 for enc, tpl in templates.items():
                     print(f"{backend} {enc}: {frames} frames {args.size} at {args.rate:g} Hz", file=sys.stderr)
                     rep = run_one(tpl, pid, lambda: node.poll() is None, diag, args.rate, frames, args.warmup)
                     rep.update(backend=backend, node_backend=rosproc.node_backend(log), encoding=enc,
                                size=args.size, node_alive=node.poll() is None)
+                    if args.photos:
+                        rep.update(photos=len(tpl), labelled_codes_per_cycle=labelled)
                     out["runs"].append(rep)
                     print(summary(rep), file=sys.stderr, flush=True)
                     bad |= bool(rep["codes"]["wrong"] or rep["codes"]["false"] or not rep["node_alive"])

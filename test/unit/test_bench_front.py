@@ -68,5 +68,6 @@ def test_front_end_to_end(tmp_path):
     md = (out / "front.md").read_text()
     assert "## tiny (labelled), 320x240 (1 images, 1 codes)" in md and "**unavailable**" in md
     assert "## tiny (empty) inverted, native (1 images)" in md
+    assert "## tiny (empty), 320x240: no image needed scaling" in md   # 80x60: the same bytes as native
     assert (out / "front.png").stat().st_size > 0
     assert front.main([str(tmp_path), "--sizes", "big", "--out", str(out)]) == 2
