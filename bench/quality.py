@@ -516,6 +516,11 @@ def build_parser():
 def main(argv=None):
     args = build_parser().parse_args(argv)
     args.argv_text = " ".join(sys.argv[1:] if argv is None else argv)
+    try:
+        peers.parse_params(args.param)
+    except ValueError as e:
+        print(f"quality: --param: {e}", file=sys.stderr)
+        return 2
     rows, meta = run(args, log=lambda m: print(m, file=sys.stderr))
     md = render(rows, meta)
     print(md)
