@@ -20,7 +20,8 @@ try:
 except ImportError as exc:  # not under the venv + ws/devel environment
     raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
 
-from bench.rosproc import start_roscore as _start_roscore, stop as _stop  # the bench scripts' helpers
+# the bench scripts' process helpers; test_bad_input_master.py and test_extras.py import _free_port, _stop from here
+from bench.rosproc import free_port as _free_port, start_roscore as _start_roscore, stop as _stop  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
 
