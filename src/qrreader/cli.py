@@ -14,6 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .options import EFFORTS
+
 IMAGE_EXT = {".png", ".jpg", ".jpeg", ".webp", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".pbm", ".gif", ".jp2"}
 VIDEO_EXT = {".mp4", ".avi", ".mkv", ".mov", ".webm", ".m4v", ".mpg", ".mpeg"}
 
@@ -91,6 +93,10 @@ def main(argv=None) -> int:
     ap.add_argument("--device", default=None, help="OpenCL device: gpu, cpu, P:D or a name substring")
     ap.add_argument("--window", type=int, default=None, help="threshold window in px (odd); default scales with the image")
     ap.add_argument("-C", type=int, default=10, help="threshold offset in grey levels (default 10)")
+    ap.add_argument("--effort", choices=tuple(EFFORTS), default="thorough",
+                    help="fast | balanced | thorough (default: a folder of photos wants every code)")
+    ap.add_argument("--deadline-ms", type=float, default=None,
+                    help="per image: no new pass or ZBar call after this many ms (default: the effort's)")
     ap.add_argument("--json", action="store_true", help="one JSON line per image (per frame for videos)")
     ap.add_argument("-j", "--jobs", type=int, default=_cores(),
                     help="worker processes for several files, each with its own Reader; output in the same order "
@@ -105,7 +111,9 @@ def main(argv=None) -> int:
 
     from . import Reader
     from .errors import QRReaderError
-    reader_kwargs = dict(backend=args.backend, device=args.device, window=args.window, C=args.C)
+    reader_kwargs = dict(effort=args.effort, backend=args.backend, device=args.device, window=args.window, C=args.C)
+    if args.deadline_ms is not None:
+        reader_kwargs["deadline_ms"] = args.deadline_ms
     try:
         reader = Reader(**reader_kwargs)  # also checks the options before any worker starts
     except (QRReaderError, ValueError) as exc:

@@ -1,7 +1,8 @@
 """ReaderOptions: every knob of the reader a user may turn, one sentence and a default each.
 
-    Reader()                                  # the defaults below
+    Reader()                                  # the defaults below ("thorough")
     Reader(backend="numpy", C=7)              # overrides
+    Reader(effort="fast", deadline_ms=30)     # an effort level (EFFORTS), and overrides on top
     Reader(ReaderOptions(window=41), C=7)     # an options object, and overrides on top
 
 Constants that are not meant to be turned stay private in the module that uses them; the measurements
@@ -18,8 +19,20 @@ from .backends import BACKENDS
 from .threshold import check_window
 
 
+# What each effort level changes from the defaults (= "thorough", today's reader). Measured on the BoofCV dev
+# half fitted to 1920x1080 (README, "Effort levels"; bench/front.py): fast is the first pass alone, read with
+# a small ZBar budget, balanced drops the lost-finder search and halves the budget; both have a deadline.
+EFFORTS = {
+    "thorough": {},
+    "balanced": {"lost_finders": False, "zbar_budget": 30, "max_failures": 6, "deadline_ms": 150.0},
+    "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "max_failures": 4,
+             "zbar_budget": 12, "deadline_ms": 50.0},
+}
+
+
 @dataclass(frozen=True)
 class ReaderOptions:
+    effort: str = "thorough"              # the preset these options started from (EFFORTS; ReaderOptions.preset)
     # --- where the per-pixel work runs
     backend: str = "auto"                 # "auto" (OpenCL GPU, else OpenCL CPU, else NumPy), "opencl", "numpy"
     device: Optional[str] = None          # OpenCL device: "gpu", "cpu", "P:D" or part of its name; None: $QRREADER_OPENCL_DEVICE
@@ -44,7 +57,18 @@ class ReaderOptions:
     zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
     zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls
 
+    @classmethod
+    def preset(cls, effort: str, **overrides) -> "ReaderOptions":
+        """The options of an effort level ("fast", "balanced", "thorough"), with overrides on top."""
+        if effort not in EFFORTS:
+            raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {effort!r}")
+        return cls(effort=effort, **EFFORTS[effort]).replace(**overrides)
+
     def __post_init__(self):
+        if self.effort not in EFFORTS:
+            raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {self.effort!r}")
+        if self.deadline_ms is not None and not self.deadline_ms > 0:
+            raise ValueError(f"deadline_ms must be > 0 (or None for none), got {self.deadline_ms!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.window is not None:

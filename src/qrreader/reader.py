@@ -35,9 +35,14 @@ _TIMING_RANK = 40    # after a pass's first failure, the best this many triplets
 
 class Reader:
     """Finds and reads every QR code in a frame. Options: options.ReaderOptions (its fields are the keyword
-    arguments, e.g. Reader(backend="numpy", C=7)); `last_stats` tells what the last frame cost and why."""
+    arguments, e.g. Reader(backend="numpy", C=7)); effort: a preset of them ("fast", "balanced", "thorough"),
+    applied before the overrides; `last_stats` tells what the last frame cost and why."""
 
-    def __init__(self, options: Optional[ReaderOptions] = None, **overrides):
+    def __init__(self, options: Optional[ReaderOptions] = None, effort: Optional[str] = None, **overrides):
+        if effort is not None:
+            if options is not None:
+                raise TypeError("give options or effort, not both (ReaderOptions.preset(effort, ...) makes both)")
+            options = ReaderOptions.preset(effort)
         self.options = (options or ReaderOptions()).replace(**overrides)
         self.requested_backend = self.options.backend
         self._backend = open_backend(self.options.backend, self.options.device)

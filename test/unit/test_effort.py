@@ -1,0 +1,63 @@
+"""Effort levels (options.EFFORTS) and the per-frame deadline: what each level runs, and that a deadline stops
+a frame of texture that would take seconds (the speed itself is bench/front.py's business)."""
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import qrreader
+from conftest import render
+from qrreader.options import EFFORTS, ReaderOptions
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_thorough_is_the_default_reader():
+    assert ReaderOptions.preset("thorough") == ReaderOptions()
+    assert qrreader.Reader(effort="thorough", backend="numpy").options == ReaderOptions(backend="numpy")
+
+
+def test_an_effort_is_a_preset_that_overrides_change():
+    o = qrreader.Reader(effort="fast", backend="numpy", zbar_budget=20).options
+    assert (o.effort, o.extra_passes, o.lost_finders, o.deadline_ms, o.zbar_budget) == ("fast", False, False, 50.0, 20)
+    assert set(EFFORTS) == {"fast", "balanced", "thorough"}
+
+
+@pytest.mark.parametrize("bad, err", [(dict(effort="quick"), ValueError), (dict(deadline_ms=0), ValueError),
+                                      (dict(zbar_calls=3), TypeError)])
+def test_bad_options_are_refused_by_name(bad, err):
+    with pytest.raises(err, match="quick|deadline_ms|zbar_calls"):
+        qrreader.Reader(backend="numpy", **bad)
+
+
+def test_options_and_effort_together_are_refused():
+    with pytest.raises(TypeError, match="not both"):
+        qrreader.Reader(ReaderOptions(), effort="fast")
+
+
+def test_fast_reads_a_plain_code_in_one_pass():
+    r = qrreader.Reader(effort="fast", backend="numpy", deadline_ms=None)   # the plan, not the clock
+    frame = np.full((1080, 1920), 255, np.uint8)
+    code = render("fast one pass", scale=6)
+    frame[300:300 + code.shape[0], 500:500 + code.shape[1]] = code
+    assert [c.text for c in r.decode(frame)] == ["fast one pass"]
+    assert [p.reason for p in r.last_stats.passes] == ["first"] and not r.last_stats.cut_short
+
+
+def test_a_deadline_cuts_a_frame_of_texture_short():
+    """falsepositives-2/01 inverted: rings that ZBar takes up to 0.7 s a crop on (17-30 s a frame without a
+    deadline on the 2-core dev VM); with 200 ms the frame ends within a few ZBar-free steps of it."""
+    from qrreader.cli import load_image
+    img = 255 - load_image(ROOT / "test" / "data" / "falsepositives" / "falsepositives-2_01.webp")
+    r = qrreader.Reader(backend="numpy", deadline_ms=200)
+    t0 = time.perf_counter()
+    assert r.decode(img) == []
+    assert time.perf_counter() - t0 < 1.5          # generous: the bound is the deadline plus one step
+    assert r.last_stats.cut_short and "cut short" in r.last_stats.summary()
+
+
+def test_without_a_deadline_a_frame_is_never_cut_short():
+    r = qrreader.Reader(backend="numpy")
+    r.decode(render("no deadline", scale=4))
+    assert not r.last_stats.cut_short and r.last_stats.codes == 1
