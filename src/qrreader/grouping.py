@@ -39,7 +39,7 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
         if len(idx) < 3:
             continue
-        tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx)
+        tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx, deadline)
         if len(tri):
             parts.append(_score(fp, idx[tri]))
     if not parts:
@@ -119,7 +119,7 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
     return bad
 
 
-def _predicted_triples(fp: FinderPatterns, idx: np.ndarray) -> np.ndarray:
+def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | None = None) -> np.ndarray:
     """Dense scenes (dozens of codes): instead of all n^3 triples, for every ordered pair (corner a,
     leg b) of plausible length, look for a third pattern near a + (b - a) turned by +-90 degrees."""
     p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
@@ -136,6 +136,8 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray) -> np.ndarray:
         v = p[b] - p[a]
         pred = (p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)).astype(np.float32)
         for lo in range(0, len(a), 8192):                      # bounded memory: 8192 x n distances
+            if deadline is not None and time.perf_counter() > deadline:
+                break                                          # 400 patterns: ~25 ms a block
             sl = slice(lo, lo + 8192)
             diff = pred[sl, None, :] - p32[None, :, :]
             d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2           # squared: no sqrt over the matrix

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""A/B of two library trees in one process, the trees alternating on the same frames (ratios hold when the
+machine's speed drifts).
+
+    git worktree add /tmp/old <commit>
+    python -m bench.ab --old /tmp/old --repeat 9 [--backend opencl] [--sizes 1920x1080,3840x2160]
+
+The other tree's src/qrreader is imported as `qrreader_old` (its imports are relative; its kernels/ is
+copied as in a source tree). Frames: bench/synth.py's generated robot frames with 0, 1 and 5 codes per size. Prints
+per frame the best and median wall time of each tree and new/old ratios of both.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.synth import make_frame
+
+
+def load_old(tree: Path):
+    tmp = Path(tempfile.mkdtemp(prefix="qrreader-ab-"))
+    shutil.copytree(tree / "src" / "qrreader", tmp / "src" / "qrreader_old")
+    shutil.copytree(tree / "kernels", tmp / "kernels")          # found as in a source tree
+    sys.path.append(str(tmp / "src"))
+    return importlib.import_module("qrreader_old")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--old", type=Path, required=True, help="checkout of the other tree (a git worktree)")
+    ap.add_argument("--backend", default="opencl")
+    ap.add_argument("--sizes", default="1920x1080,3840x2160")
+    ap.add_argument("--codes", default="0,1,5")
+    ap.add_argument("--repeat", type=int, default=9)
+    args = ap.parse_args(argv)
+    import qrreader
+    old = load_old(args.old)
+    readers = {"new": qrreader.Reader(backend=args.backend), "old": old.Reader(backend=args.backend)}
+    frames = []
+    for size in args.sizes.split(","):
+        w, h = (int(v) for v in size.split("x"))
+        for n in (int(c) for c in args.codes.split(",")):
+            frames.append((f"{size} {n} codes", make_frame(w, h, n, 0, require_zxing=False).grey))
+    times = {(name, tree): [] for name, _ in frames for tree in readers}
+    for name, g in frames:                                   # warm-up: program builds, buffers
+        for r in readers.values():
+            r.decode(g)
+    for _ in range(args.repeat):
+        for name, g in frames:
+            for tree, r in readers.items():
+                t0 = time.perf_counter()
+                r.decode(g)
+                times[(name, tree)].append(1e3 * (time.perf_counter() - t0))
+    print(f"| frame | new best / median ms | old best / median ms | new/old best | new/old median |")
+    print("|---|---|---|---|---|")
+    for name, _ in frames:
+        a, b = np.array(times[(name, "new")]), np.array(times[(name, "old")])
+        print(f"| {name} | {a.min():.1f} / {np.median(a):.1f} | {b.min():.1f} / {np.median(b):.1f} | "
+              f"{a.min() / b.min():.2f} | {np.median(a) / np.median(b):.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
