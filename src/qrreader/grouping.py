@@ -40,6 +40,8 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
         if len(idx) < 3:
             continue
         tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx, deadline)
+        if deadline is not None and time.perf_counter() > deadline:
+            return []                                          # no time left to read one anyway
         if len(tri):
             parts.append(_score(fp, idx[tri]))
     if not parts:
@@ -135,10 +137,10 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | No
     for s in (1.0, -1.0):
         v = p[b] - p[a]
         pred = (p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)).astype(np.float32)
-        for lo in range(0, len(a), 8192):                      # bounded memory: 8192 x n distances
+        for lo in range(0, len(a), 2048):                      # bounded memory and deadline steps: 2048 x n
             if deadline is not None and time.perf_counter() > deadline:
-                break                                          # 400 patterns: ~25 ms a block
-            sl = slice(lo, lo + 8192)
+                return np.zeros((0, 3), int)                   # 400 patterns: ~6 ms a block
+            sl = slice(lo, lo + 2048)
             diff = pred[sl, None, :] - p32[None, :, :]
             d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2           # squared: no sqrt over the matrix
             rows = np.arange(d2.shape[0])

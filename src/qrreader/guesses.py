@@ -90,6 +90,9 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
     corner points in crop pixels) or None."""
     if not np.all(np.isfinite(quad.corners)) or area(quad.corners) < 49:
         return None
+    if frame.budget.past_deadline():
+        frame.budget.spent = True       # no rendering either: the grid's registration takes up to ~20 ms
+        return None
     try:
         crop = render(frame.grey, quad.corners, quad.size, quad.pol, how)
     except cv2.error:
