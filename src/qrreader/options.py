@@ -24,7 +24,7 @@ from .threshold import check_window
 # a small ZBar budget, balanced drops the lost-finder search and halves the budget; both have a deadline.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "zbar_budget": 30, "max_failures": 6, "deadline_ms": 150.0},
+    "balanced": {"lost_finders": False, "zbar_budget": 30, "max_failures": 6, "deadline_ms": 90.0},
     "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "max_failures": 4,
              "zbar_budget": 12, "deadline_ms": 50.0},
 }
