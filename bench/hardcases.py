@@ -28,28 +28,30 @@ from pathlib import Path
 import cv2
 import numpy as np
 import segno
+import segno.consts
 
 from bench import synth
+from bench.surfaces import Surface, basis, outline, project
 
 # factor -> [(bin label, parameter overrides)]; defaults in _params (module 3-4 px, tilt <= 20 deg, mild blur)
 BINS = {
     "nominal": [("", {})],
     "module": [(f"px={m}", {"module": m}) for m in (1.2, 1.5, 2.0, 2.5, 3.0, 4.0)],
-    "blur": [(f"sigma={s}", {"blur": s}) for s in (1.0, 1.5, 2.0, 2.5)],
-    "motion": [(f"length={n}", {"motion": n}) for n in (3, 5, 7, 10)],
+    "blur": [(f"sigma={s}", {"blur": s}) for s in (0.8, 1.1, 1.4, 1.7, 2.0)],
+    "motion": [(f"length={n}", {"motion": n}) for n in (2, 3.5, 5, 6.5, 8)],
     "tilt": [(f"deg={t}", {"tilt": t}) for t in (30, 45, 55, 62, 70)],
-    "cylinder": [(f"arc={a}", {"arc": a}) for a in (30, 60, 90, 135)],
-    "jpeg": [(f"quality={q}", {"jpeg": q}) for q in (90, 50, 30, 20)],
-    "contrast": [(f"levels={c}", {"contrast": c}) for c in (40, 25, 15, 10)],
+    "cylinder": [(f"arc={a}", {"arc": a}) for a in (20, 40, 60, 90)],  # degrees of arc the symbol spans
+    "jpeg": [(f"quality={q}", {"jpeg": q}) for q in (90, 40, 20, 10)],
+    "contrast": [(f"levels={c}", {"contrast": c}) for c in (40, 30, 20, 15, 10)],
     "glare": [(f"peak={p}", {"glare": p}) for p in (100, 200, 300)],
     "shadow": [(f"depth={d}", {"shadow": d, "n_codes": 1}) for d in (0.5, 0.7, 0.85)],  # one edge per frame
     "inverted": [(f"px={m}", {"inverted": True, "module": m}) for m in (2.0, 3.0, 4.0)],
-    "occlusion": [(f"area={a}", {"occlude": a}) for a in (0.05, 0.1, 0.2)] + [("finder", {"occlude": "finder"})],
-    "combo": [("px=2 sigma=1", {"module": 2.0, "blur": 1.0}),
+    "occlusion": [(f"area={a}", {"occlude": a}) for a in (0.05, 0.1, 0.15)] + [("finder", {"occlude": "finder"})],
+    "combo": [("px=2.5 sigma=1", {"module": 2.5, "blur": 1.0}),
               ("inverted px=2 sigma=0.8", {"inverted": True, "module": 2.0, "blur": 0.8}),
               ("deg=50 quality=40", {"tilt": 50, "jpeg": 40}),
-              ("levels=25 depth=0.6", {"contrast": 25, "shadow": 0.6, "n_codes": 1}),
-              ("arc=90 length=5", {"arc": 90, "motion": 5})],
+              ("levels=40 depth=0.6", {"contrast": 40, "shadow": 0.6, "n_codes": 1}),
+              ("arc=40 length=4", {"arc": 40, "motion": 4})],
 }
 ALPHABETS = {"numeric": "0123456789", "alphanumeric": "0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ $%*+-./:",
              "byte": "".join(chr(c) for c in range(0x21, 0x7F))}
@@ -95,16 +97,21 @@ def _params(rng, over):
 
 @lru_cache(maxsize=None)
 def _capacity(version: int, error: str, mode: str) -> int:
-    """Most characters of the mode's alphabet that fit the version (binary search over segno)."""
-    lo, hi = 1, 7100
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
+    """Most characters of the mode's alphabet that fit: ISO 18004 table 7's data bits less the mode and count
+    fields, then checked with segno (a fixed mask: the mask search is most of segno's time)."""
+    bits = segno.consts.SYMBOL_CAPACITY[version][segno.consts.ERROR_MAPPING[error.upper()]] - 4
+    band = 0 if version < 10 else 1 if version < 27 else 2
+    bits -= {"numeric": (10, 12, 14), "alphanumeric": (9, 11, 13), "byte": (8, 16, 16)}[mode][band]
+    cap = {"numeric": bits * 3 // 10 + (bits % 10 >= 4) + (bits % 10 >= 7), "alphanumeric": bits // 11 * 2
+           + (bits % 11 >= 6), "byte": bits // 8}[mode]
+    while cap > 1:
         try:
-            segno.make_qr(ALPHABETS[mode][-1] * mid, version=version, error=error, mode=mode, boost_error=False)
-            lo = mid
+            segno.make_qr(ALPHABETS[mode][-1] * cap, version=version, error=error, mode=mode, boost_error=False,
+                          mask=0)
+            return cap
         except segno.DataOverflowError:
-            hi = mid - 1
-    return lo
+            cap -= 1
+    return 1
 
 
 def _symbol(rng, vmax: int, error: str):
@@ -115,65 +122,6 @@ def _symbol(rng, vmax: int, error: str):
     text = "".join(chars[int(k)] for k in rng.integers(0, len(chars), int(rng.integers(max(1, cap // 3), cap + 1))))
     q = segno.make_qr(text, version=version, error=error, mode=mode, boost_error=False)
     return text, q, np.array(q.matrix, dtype=np.float32)
-
-
-# ------------------------------------------------------------------ geometry (pinhole camera at the origin, +Z)
-
-class Surface:
-    """The card in 3-D: module coordinates (u, v) (0..n over the symbol, u right, v down) <-> camera rays."""
-
-    def __init__(self, centre, e1, e2, n_mod, m, arc_deg):
-        self.c, self.e1, self.e2, self.n, self.m = centre, e1, e2, n_mod, m
-        self.nrm = -np.cross(e1, e2)  # towards the camera
-        self.r = (n_mod * m) / np.radians(arc_deg) if arc_deg else None  # cylinder radius, axis along e2
-
-    def point(self, u, v):
-        du, dv = (np.asarray(u, float) - self.n / 2) * self.m, (np.asarray(v, float) - self.n / 2) * self.m
-        if self.r is None:
-            return self.c + du[..., None] * self.e1 + dv[..., None] * self.e2
-        th = du / self.r
-        return (self.c + (self.r * np.sin(th))[..., None] * self.e1 + (self.r * (np.cos(th) - 1))[..., None] * self.nrm
-                + dv[..., None] * self.e2)
-
-    def uv(self, d):
-        """Module coordinates where rays d (..., 3) first hit the surface; NaN where they miss."""
-        if self.r is None:
-            t = (self.c @ self.nrm) / (d @ self.nrm)
-            q = t[..., None] * d - self.c
-            return self.n / 2 + (q @ self.e1) / self.m, self.n / 2 + (q @ self.e2) / self.m
-        a = self.c - self.r * self.nrm  # a point on the axis
-        o = -a - (-a @ self.e2) * self.e2
-        dp = d - (d @ self.e2)[..., None] * self.e2
-        qa, qb, qc = np.einsum("...i,...i", dp, dp), 2 * (dp @ o), o @ o - self.r ** 2
-        disc = qb * qb - 4 * qa * qc
-        t = (-qb - np.sqrt(np.where(disc >= 0, disc, np.nan))) / (2 * qa)
-        q = t[..., None] * d - a
-        th = np.arctan2(q @ self.e1, q @ self.nrm)
-        return self.n / 2 + th * self.r / self.m, self.n / 2 + (q @ self.e2) / self.m
-
-
-def _project(p, f, pp):
-    return np.stack([f * p[..., 0] / p[..., 2] + pp[0], f * p[..., 1] / p[..., 2] + pp[1]], -1)
-
-
-def _outline(s: Surface, box, k=24):
-    """Frame points along the card's border (sampled: curved on a cylinder)."""
-    u0, v0, u1, v1 = box
-    t = np.linspace(0, 1, k)
-    us = np.concatenate([u0 + (u1 - u0) * t, np.full(k, u1), u1 - (u1 - u0) * t, np.full(k, u0)])
-    vs = np.concatenate([np.full(k, v0), v0 + (v1 - v0) * t, np.full(k, v1), v1 - (v1 - v0) * t])
-    return s.point(us, vs)
-
-
-def _basis(rng, tilt_deg):
-    a = rng.uniform(0, 2 * np.pi)
-    e1, e2 = np.array([np.cos(a), np.sin(a), 0.0]), np.array([-np.sin(a), np.cos(a), 0.0])
-    b = rng.uniform(0, np.pi)
-    k, t = np.array([np.cos(b), np.sin(b), 0.0]), np.radians(tilt_deg)
-
-    def rot(v):  # Rodrigues about the in-plane axis k
-        return v * np.cos(t) + np.cross(k, v) * np.sin(t) + k * (k @ v) * (1 - np.cos(t))
-    return rot(e1), rot(e2)
 
 
 # ------------------------------------------------------------------ one frame
@@ -190,14 +138,14 @@ def _layout(rng, p, w, h, f, pp):
             n = mat.shape[0]
             box = (-QUIET - rng.uniform(0, 3), -QUIET - rng.uniform(0, 3), n + QUIET + rng.uniform(0, 3),
                    n + QUIET + rng.uniform(0, 3))
-            e1, e2 = _basis(rng, p["tilt"])
+            e1, e2 = basis(rng, p["tilt"])
             for _ in range(40):
                 centre = np.array([rng.uniform(0.1, 0.9) * w - pp[0], rng.uniform(0.1, 0.9) * h - pp[1], f])
                 s = Surface(centre, e1, e2, n, p["module"], p["arc"])
-                pts = _outline(s, box)
+                pts = outline(s, box)
                 if np.any(pts[:, 2] <= 1):
                     continue
-                poly = _project(pts, f, pp)
+                poly = project(pts, f, pp)
                 lo, hi = poly.min(0), poly.max(0)
                 if lo.min() < 3 or hi[0] > w - 4 or hi[1] > h - 4:
                     continue
@@ -252,9 +200,8 @@ def _draw(scene, s: Surface, mat, box, light, dark, inverted, occ, f, pp, lo, hi
     xs = (np.arange(x0, x1)[None, :, None, None] + off[None, None, None, :] - pp[0]) / f
     ys = (np.arange(y0, y1)[:, None, None, None] + off[None, None, :, None] - pp[1]) / f
     shape = (y1 - y0, x1 - x0, k, k)
-    d = np.stack([np.broadcast_to(xs, shape), np.broadcast_to(ys, shape), np.ones(shape)], -1)
     with np.errstate(invalid="ignore"):
-        u, v = s.uv(d)
+        u, v = (np.broadcast_to(c, shape) for c in s.uv(xs, ys))
         inside = (u >= box[0]) & (u < box[2]) & (v >= box[1]) & (v < box[3])
         sym = inside & (u >= 0) & (u < n) & (v >= 0) & (v < n)
     mod = np.zeros(shape, np.float32)
@@ -308,8 +255,8 @@ def make_frame(factor: str, label: str, index: int, seed: int = 0, size=(640, 48
     codes, drawn = [], []
     for text, q, mat, s, lo, hi, box in _layout(rng, p, w, h, f, pp):
         n = mat.shape[0]
-        corners = _project(s.point(np.array([0, n, n, 0]), np.array([0, 0, n, n])), f, pp)
-        ctr = _project(s.point(np.array(n / 2), np.array(n / 2)), f, pp)
+        corners = project(s.point(np.array([0, n, n, 0]), np.array([0, 0, n, n])), f, pp)
+        ctr = project(s.point(np.array(n / 2), np.array(n / 2)), f, pp)
         g_c = float(gain[int(np.clip(ctr[1], 0, h - 1)), int(np.clip(ctr[0], 0, w - 1))])
         if p["contrast"] is not None:  # the bin's grey-level difference at the code's centre, after lighting
             mid = rng.uniform(90, 170)
@@ -320,7 +267,7 @@ def make_frame(factor: str, label: str, index: int, seed: int = 0, size=(640, 48
         fs = p["module"] * np.cos(np.radians(p["tilt"])) * (np.cos(np.radians(p["arc"]) / 2) if p["arc"] else 1)
         _draw(scene, s, mat, box, light, dark, p["inverted"], occ, f, pp, lo, hi, fs)
         side_px = float(np.linalg.norm(corners[1] - corners[0]) + np.linalg.norm(corners[3] - corners[0])) / 2
-        spot = _project(s.point(np.array(n / 2 + rng.uniform(-n / 4, n / 4)),
+        spot = project(s.point(np.array(n / 2 + rng.uniform(-n / 4, n / 4)),
                                 np.array(n / 2 + rng.uniform(-n / 4, n / 4))), f, pp)
         if p["shadow"]:
             phi, edge = rng.uniform(0, 2 * np.pi), rng.uniform(0.8, 2.5)
@@ -372,7 +319,8 @@ def write_set(out, per_bin: int = 16, seed: int = 0, size=(640, 480), factors=No
                 corners = [[[round(float(x), 3), round(float(y), 3)] for x, y in c.corners] for c in fr.codes]
                 rows.append([name, len(fr.codes), json.dumps([c.text for c in fr.codes]), json.dumps(corners),
                              factor, notes_of(factor, label)])
-                details.append(json.dumps({"file": name, "seed": seed, "index": i, **fr.params}))
+                details.append(json.dumps({"file": name, "seed": seed, "size": f"{size[0]}x{size[1]}", "index": i,
+                                           **fr.params}))
             log(f"{notes_of(factor, label)}: {per_bin} frames")
     with open(out / "manifest.csv", "w", newline="", encoding="utf-8") as fh:
         wr = csv.writer(fh)
