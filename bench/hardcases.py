@@ -167,7 +167,7 @@ def _occluder(rng, n, what):
     grey = float(rng.uniform(0, 255))
     if what == "finder":
         cu, cv = [(3.5, 3.5), (n - 3.5, 3.5), (3.5, n - 3.5)][int(rng.integers(0, 3))]
-        r = rng.uniform(4.0, 5.0)
+        r = rng.uniform(5.0, 5.5)  # the whole 7 x 7 finder (half-diagonal 4.95 modules)
         return cu, cv, r, r, 0.0, grey
     g = np.arange(0, 8, 0.5) + 0.25
     fu, fv = np.meshgrid(g, g)

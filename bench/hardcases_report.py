@@ -152,13 +152,17 @@ def render(res, readers, target, versus, meta, deltas, n_checked) -> str:
     w("")
     w("## Label check\n")
     if len(deltas):
-        mean = deltas.mean(0)
-        d = np.hypot(*(deltas - 0.5).T)
-        w(f"zxing-cpp's reported corners minus the labels on {', '.join(EASY)}: {n_checked} codes, "
-          f"{len(deltas)} corners; mean offset ({mean[0]:+.2f}, {mean[1]:+.2f}) px, i.e. zxing-cpp's integer "
+        fin = deltas.reshape(-1, 4, 2)[:, [0, 1, 3]].reshape(-1, 2)  # TL, TR, BL: corners of finder patterns
+        mean = fin.mean(0)
+        d = np.hypot(*(fin - 0.5).T)
+        br = np.hypot(*(deltas.reshape(-1, 4, 2)[:, 2] - 0.5).T)
+        w(f"zxing-cpp's reported corners minus the labels on {', '.join(EASY)}: {n_checked} codes. Finder "
+          f"corners (TL, TR, BL): mean offset ({mean[0]:+.2f}, {mean[1]:+.2f}) px, i.e. zxing-cpp's integer "
           "positions are pixel-corner based, half a pixel right/down of the labels' pixel-centre convention "
-          f"(OpenCV's). After that half-pixel shift: median distance {np.median(d):.2f} px, 95th percentile "
-          f"{np.percentile(d, 95):.2f} px, max {d.max():.2f} px.")
+          f"(OpenCV's); after that half-pixel shift the distance is median {np.median(d):.2f} px, 95th "
+          f"percentile {np.percentile(d, 95):.2f} px, max {d.max():.2f} px. BR corner (no finder; zxing-cpp "
+          f"extrapolates it, worst on version 1 without an alignment pattern): median {np.median(br):.2f} px, "
+          f"max {br.max():.2f} px.")
     else:
         w("zxing-cpp read no code of the easy bins: labels not checked.")
     return "\n".join(L) + "\n"

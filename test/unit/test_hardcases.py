@@ -92,3 +92,21 @@ def test_set_is_scored_by_the_quality_harness_as_it_is(tmp_path):
 def test_unknown_factor_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="unknown factor"):
         hardcases.write_set(tmp_path, per_bin=1, factors=["nope"])
+
+
+def test_report_flags_the_bins_where_the_target_reads_fewer_than_the_reference(tmp_path):
+    from bench import hardcases_report as rep
+    manifest = [{"file": "a.png", "notes": "factor=nominal"}, {"file": "b.png", "notes": "factor=blur sigma=1.4"}]
+    per = tmp_path / "per_image.csv"
+    with open(per, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["file", "reader", "n", "found"])
+        w.writerows([["a.png", "q", 2, 2], ["a.png", "z", 2, 2], ["b.png", "q", 2, 0], ["b.png", "z", 2, 1]])
+    res, readers = rep.rates(manifest, per)
+    assert readers == ["q", "z"] and res["factor=blur sigma=1.4"]["z"] == [1, 2]
+    meta = dict(machine="m", commit="c", args="", frames=2, codes=4, size="640x480", seed=0, per_bin=1, gen_s=0,
+                score_s=0, versions=[])
+    md = rep.render(res, readers, "q", "z", meta, np.zeros((0, 2)), 0)
+    assert "| blur | sigma=1.4 | 2 | 0 (0%) ▼ | 1 (50%) |" in md
+    assert "| nominal | - | 2 | 2 (100%) | 2 (100%) |" in md
+    assert "- blur sigma=1.4: 0/2 vs 1/2 (-50 points)" in md
