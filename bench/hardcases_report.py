@@ -98,6 +98,16 @@ def _cpu():
     return platform.processor() or "?"
 
 
+def _os():
+    try:
+        for line in open("/etc/os-release", encoding="utf-8"):
+            if line.startswith("PRETTY_NAME="):
+                return line.split("=", 1)[1].strip().strip('"')
+    except OSError:
+        pass
+    return platform.system()
+
+
 def _commit():
     try:
         h = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout
@@ -113,10 +123,10 @@ def render(res, readers, target, versus, meta, deltas, n_checked) -> str:
     w = L.append
     w("# Labelled hard cases: codes found per factor bin\n")
     w(f"- machine: {meta['machine']}; commit {meta['commit']}")
-    w(f"- command: `python -m bench.hardcases_report {meta['args']}`")
+    w(f"- command: `python -m bench.hardcases_report{(' ' + meta['args']) if meta['args'] else ''}`")
+    made = f"generated in {meta['gen_s']:.0f} s" if meta["gen_s"] is not None else "an existing set"
     w(f"- set: {meta['frames']} frames ({meta['size']}, {meta['per_bin']} per bin, seed {meta['seed']}), "
-      f"{meta['codes']} codes; generated in {meta['gen_s']:.0f} s, scored by bench/quality.py in "
-      f"{meta['score_s']:.0f} s")
+      f"{meta['codes']} codes; {made}, scored by bench/quality.py in {meta['score_s']:.0f} s")
     for line in meta["versions"]:
         w(f"- {line}")
     w("\nRule (bench/quality.py): a labelled code is found when it is decoded with its text and the reported quad "
@@ -222,10 +232,10 @@ def main(argv=None):
     a = ap.parse_args(argv)
     set_dir = Path(a.set)
     w, h = (int(v) for v in a.size.lower().split("x"))
-    t0 = time.perf_counter()
+    t0, gen_s = time.perf_counter(), None
     if not (set_dir / "manifest.csv").is_file():
         hardcases.write_set(set_dir, a.per_bin, a.seed, (w, h), log=lambda m: print(m, file=sys.stderr))
-    gen_s = time.perf_counter() - t0
+        gen_s = time.perf_counter() - t0
     score_dir = set_dir.parent / (set_dir.name + "-score")
     score_s = score(set_dir.resolve(), score_dir.resolve(), a.readers, a.timeout)
     manifest = read_manifest(set_dir)
@@ -233,7 +243,7 @@ def main(argv=None):
     deltas, n_checked = label_check(set_dir, manifest)
     qmd = (score_dir / "quality.md").read_text(encoding="utf-8").splitlines()
     first = json.loads((set_dir / "frames.jsonl").open(encoding="utf-8").readline() or "{}")
-    meta = dict(machine=f"{platform.platform()}, {os.cpu_count()} CPUs, {_cpu()}",
+    meta = dict(machine=f"{_os()}, {platform.platform()}, {os.cpu_count()} CPUs, {_cpu()}",
                 commit=_commit(), args=" ".join(sys.argv[1:] if argv is None else argv), frames=len(manifest),
                 codes=sum(int(r["n_codes"]) for r in manifest), size=first.get("size", a.size),
                 seed=first.get("seed", a.seed),
