@@ -102,8 +102,8 @@ def _capacity(version: int, error: str, mode: str) -> int:
     bits = segno.consts.SYMBOL_CAPACITY[version][segno.consts.ERROR_MAPPING[error.upper()]] - 4
     band = 0 if version < 10 else 1 if version < 27 else 2
     bits -= {"numeric": (10, 12, 14), "alphanumeric": (9, 11, 13), "byte": (8, 16, 16)}[mode][band]
-    cap = {"numeric": bits * 3 // 10 + (bits % 10 >= 4) + (bits % 10 >= 7), "alphanumeric": bits // 11 * 2
-           + (bits % 11 >= 6), "byte": bits // 8}[mode]
+    cap = {"numeric": bits // 10 * 3 + (bits % 10 >= 4) + (bits % 10 >= 7), "alphanumeric": bits // 11 * 2
+           + (bits % 11 >= 6), "byte": bits // 8}[mode]  # 3 digits in 10 bits (1: 4, 2: 7); 2 chars in 11 (1: 6)
     while cap > 1:
         try:
             segno.make_qr(ALPHABETS[mode][-1] * cap, version=version, error=error, mode=mode, boost_error=False,
