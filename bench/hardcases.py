@@ -330,17 +330,30 @@ def write_set(out, per_bin: int = 16, seed: int = 0, size=(640, 480), factors=No
     return out
 
 
+def parse_size(text: str):
+    """'640x480' -> (640, 480); argparse type, so a bad value is a usage error."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 640x480, not {text!r}") from None
+    if w < 160 or h < 120:
+        raise argparse.ArgumentTypeError(f"size {text!r} is too small for a code on a card (at least 160x120)")
+    return w, h
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="out/hardcases", help="set folder (default: %(default)s)")
     ap.add_argument("--per-bin", type=int, default=16, help="frames per factor bin (default: %(default)s)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--size", default="640x480", help="frame WxH (default: %(default)s)")
+    ap.add_argument("--size", default="640x480", type=parse_size, help="frame WxH (default: %(default)s)")
     ap.add_argument("--factors", default="", help=f"comma list of {', '.join(BINS)} (default: all)")
     a = ap.parse_args(argv)
-    w, h = (int(v) for v in a.size.lower().split("x"))
-    out = write_set(a.out, a.per_bin, a.seed, (w, h), [x for x in a.factors.split(",") if x] or None)
+    factors = [x for x in a.factors.split(",") if x] or None
+    if factors and set(factors) - set(BINS):
+        ap.error(f"unknown factor(s) {sorted(set(factors) - set(BINS))}; known: {', '.join(BINS)}")
+    out = write_set(a.out, a.per_bin, a.seed, a.size, factors)
     print(f"wrote {out}/manifest.csv")
 
 

@@ -222,7 +222,7 @@ def main(argv=None):
                     "manifest.csv; default: %(default)s)")
     ap.add_argument("--per-bin", type=int, default=16, help="frames per bin when generating (default: %(default)s)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--size", default="640x480")
+    ap.add_argument("--size", default="640x480", type=hardcases.parse_size, help="frame WxH when generating")
     ap.add_argument("--readers", default=READERS, help="bench/quality.py readers (default: %(default)s)")
     ap.add_argument("--target", default="qrreader-numpy")
     ap.add_argument("--versus", default="zxingcpp")
@@ -231,10 +231,9 @@ def main(argv=None):
     ap.add_argument("--png", type=Path, default=ROOT / "docs/figures/hardcases.png")
     a = ap.parse_args(argv)
     set_dir = Path(a.set)
-    w, h = (int(v) for v in a.size.lower().split("x"))
     t0, gen_s = time.perf_counter(), None
     if not (set_dir / "manifest.csv").is_file():
-        hardcases.write_set(set_dir, a.per_bin, a.seed, (w, h), log=lambda m: print(m, file=sys.stderr))
+        hardcases.write_set(set_dir, a.per_bin, a.seed, a.size, log=lambda m: print(m, file=sys.stderr))
         gen_s = time.perf_counter() - t0
     score_dir = set_dir.parent / (set_dir.name + "-score")
     score_s = score(set_dir.resolve(), score_dir.resolve(), a.readers, a.timeout)
@@ -245,7 +244,7 @@ def main(argv=None):
     first = json.loads((set_dir / "frames.jsonl").open(encoding="utf-8").readline() or "{}")
     meta = dict(machine=f"{_os()}, {platform.platform()}, {os.cpu_count()} CPUs, {_cpu()}",
                 commit=_commit(), args=" ".join(sys.argv[1:] if argv is None else argv), frames=len(manifest),
-                codes=sum(int(r["n_codes"]) for r in manifest), size=first.get("size", a.size),
+                codes=sum(int(r["n_codes"]) for r in manifest), size=first.get("size", "x".join(map(str, a.size))),
                 seed=first.get("seed", a.seed),
                 per_bin=max(sum(1 for r in manifest if r["notes"] == n) for n in {r["notes"] for r in manifest}),
                 gen_s=gen_s, score_s=score_s, versions=[x[2:] for x in qmd if x.startswith("- `")])

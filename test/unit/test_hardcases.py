@@ -89,9 +89,13 @@ def test_set_is_scored_by_the_quality_harness_as_it_is(tmp_path):
     assert sum(int(r["found"]) for r in nominal) == sum(int(r["n"]) for r in nominal)  # easy codes: ZBar reads all
 
 
-def test_unknown_factor_is_a_clear_error(tmp_path):
+def test_unknown_factor_and_bad_size_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="unknown factor"):
         hardcases.write_set(tmp_path, per_bin=1, factors=["nope"])
+    with pytest.raises(SystemExit):
+        hardcases.main(["--out", str(tmp_path), "--size", "640by480"])
+    assert not (tmp_path / "manifest.csv").exists()
+    assert hardcases.parse_size("1280x720") == (1280, 720)
 
 
 def test_report_flags_the_bins_where_the_target_reads_fewer_than_the_reference(tmp_path):
