@@ -32,11 +32,12 @@ READERS = "qrreader-numpy,zxingcpp,zbar,opencv"
 EASY = ("factor=nominal", "factor=module px=3.0", "factor=module px=4.0")  # bins for the label check
 
 
-def score(set_dir: Path, score_dir: Path, readers: str, timeout: float) -> float:
-    """bench/quality.py on the set (0 deg, no detect stage); returns its wall time in seconds."""
+def score(set_dir: Path, score_dir: Path, readers: str, timeout: float, detect: bool = True) -> float:
+    """bench/quality.py on the set (0 deg; with qrreader's detect() stage unless detect=False); returns its wall
+    time in seconds."""
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "bench.quality", str(set_dir), "--readers", readers, "--rotations", "0",
-           "--no-detect", "--quiet", "--timeout", str(timeout), "--out", str(score_dir)]
+           "--quiet", "--timeout", str(timeout), "--out", str(score_dir)] + ([] if detect else ["--no-detect"])
     subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
@@ -47,7 +48,8 @@ def read_manifest(set_dir: Path):
 
 
 def rates(manifest, per_image_csv: Path):
-    """{notes: {reader: [found, n]}} and the readers in the harness's order."""
+    """{notes: {reader: [found, n]}} and the readers in the harness's order; a reader with a detect() stage
+    also gets "<reader> located": [labels located, n]."""
     notes = {r["file"]: r["notes"] for r in manifest}
     out, readers = defaultdict(lambda: defaultdict(lambda: [0, 0])), []
     with open(per_image_csv, newline="", encoding="utf-8") as f:
@@ -59,6 +61,10 @@ def rates(manifest, per_image_csv: Path):
             cell = out[notes[r["file"]]][r["reader"]]
             cell[0] += int(r["found"])
             cell[1] += int(r["n"])
+            if r.get("located"):
+                loc = out[notes[r["file"]]][r["reader"] + " located"]
+                loc[0] += int(r["located"])
+                loc[1] += int(r["n"])
     return out, readers
 
 
@@ -121,6 +127,7 @@ def _commit():
 def render(res, readers, target, versus, meta, deltas, n_checked) -> str:
     L = []
     w = L.append
+    located = [f"{target} located"] if any(f"{target} located" in c for c in res.values()) else []
     w("# Labelled hard cases: codes found per factor bin\n")
     w(f"- machine: {meta['machine']}; commit {meta['commit']}")
     w(f"- command: `python -m bench.hardcases_report{(' ' + meta['args']) if meta['args'] else ''}`")
@@ -132,9 +139,12 @@ def render(res, readers, target, versus, meta, deltas, n_checked) -> str:
     w("\nRule (bench/quality.py): a labelled code is found when it is decoded with its text and the reported quad "
       "covers > 10 % of the label (BoofCV). Bins: one factor varied, the others at nominal (module 3-4 px, tilt "
       "0-20°, optics blur σ 0.3-0.7 px, noise σ 1.5-4, PNG). ▼ marks a bin where "
-      f"`{target}` finds fewer codes than `{versus}`.\n")
-    w("| factor | bin | codes | " + " | ".join(readers) + " |")
-    w("|---|---|---|" + "---|" * len(readers))
+      f"`{target}` finds fewer codes than `{versus}`."
+      + (f" `{target} located`: labels that a quad of its detect() overlaps > 10 %, decoded or not (a code "
+         "located but not read is lost in decoding, one not located in finding)." if located else "") + "\n")
+    cols = readers + located
+    w("| factor | bin | codes | " + " | ".join(cols) + " |")
+    w("|---|---|---|" + "---|" * len(cols))
     below, tot = [], defaultdict(lambda: [0, 0])
     for factor, label, notes in bin_order():
         if notes not in res:
@@ -145,14 +155,14 @@ def render(res, readers, target, versus, meta, deltas, n_checked) -> str:
         if worse:
             below.append((factor, label or "-", cells[target], cells[versus]))
         row = []
-        for r in readers:
+        for r in cols:
             c = cells.get(r, [0, 0])
             tot[r][0] += c[0]
             tot[r][1] += c[1]
             row.append(f"{c[0]} ({_pct(c):.0f}%)" + (" ▼" if worse and r == target else ""))
         w(f"| {factor} | {label or '-'} | {n} | " + " | ".join(row) + " |")
     w(f"| **all bins** | | {max(c[1] for c in tot.values()) if tot else 0} | "
-      + " | ".join(f"**{tot[r][0]} ({_pct(tot[r]):.1f}%)**" for r in readers) + " |")
+      + " | ".join(f"**{tot[r][0]} ({_pct(tot[r]):.1f}%)**" for r in cols) + " |")
     w("")
     w(f"## Bins where `{target}` is below `{versus}` ({len(below)})\n")
     for factor, label, a, b in below:
@@ -192,9 +202,12 @@ def chart(res, readers, path: Path):
         bins = [(lab, hardcases.notes_of(factor, lab)) for lab, _ in hardcases.BINS[factor]]
         bins = [b for b in bins if b[1] in res]
         x = np.arange(len(bins))
-        for r in readers:
-            ax.plot(x, [_pct(res[nt].get(r, [0, 0])) for _, nt in bins], marker="o",
+        for k, r in enumerate(readers):
+            ax.plot(x, [_pct(res[nt].get(r, [0, 0])) for _, nt in bins], marker="o", color=f"C{k}",
                     linestyle="none" if factor == "combo" else "-", label=r)
+            if any(f"{r} located" in res[nt] for _, nt in bins):  # detect() stage: located, decoded or not
+                ax.plot(x, [_pct(res[nt].get(f"{r} located", [0, 0])) for _, nt in bins], marker="x",
+                        color=f"C{k}", linestyle="none" if factor == "combo" else ":", label=f"{r} located")
         ax.set_xticks(x)
         ax.set_xticklabels([lab.split("=", 1)[-1] if factor != "combo" else lab.replace(" ", "\n")
                             for lab, _ in bins], fontsize=7 if factor == "combo" else 8)
@@ -208,7 +221,7 @@ def chart(res, readers, path: Path):
         ax.set_ylabel("% codes found")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     nom = ", ".join(f"{r} {_pct(nominal[r]):.0f}%" for r in readers if r in nominal)
-    fig.legend(handles, labels, loc="upper center", ncol=len(readers), frameon=False, fontsize=9,
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, fontsize=9,
                title=f"nominal bin: {nom}" if nom else None, title_fontsize=9)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     fig.savefig(path, dpi=90)
@@ -227,6 +240,7 @@ def main(argv=None):
     ap.add_argument("--target", default="qrreader-numpy")
     ap.add_argument("--versus", default="zxingcpp")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds per reader call (bench/quality.py)")
+    ap.add_argument("--no-detect", action="store_true", help="skip the located column (qrreader's detect())")
     ap.add_argument("--md", type=Path, default=ROOT / "docs/figures/hardcases.md")
     ap.add_argument("--png", type=Path, default=ROOT / "docs/figures/hardcases.png")
     a = ap.parse_args(argv)
@@ -236,7 +250,7 @@ def main(argv=None):
         hardcases.write_set(set_dir, a.per_bin, a.seed, a.size, log=lambda m: print(m, file=sys.stderr))
         gen_s = time.perf_counter() - t0
     score_dir = set_dir.parent / (set_dir.name + "-score")
-    score_s = score(set_dir.resolve(), score_dir.resolve(), a.readers, a.timeout)
+    score_s = score(set_dir.resolve(), score_dir.resolve(), a.readers, a.timeout, not a.no_detect)
     manifest = read_manifest(set_dir)
     res, readers = rates(manifest, score_dir / "per_image.csv")
     deltas, n_checked = label_check(set_dir, manifest)

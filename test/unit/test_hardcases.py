@@ -104,13 +104,15 @@ def test_report_flags_the_bins_where_the_target_reads_fewer_than_the_reference(t
     per = tmp_path / "per_image.csv"
     with open(per, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["file", "reader", "n", "found"])
-        w.writerows([["a.png", "q", 2, 2], ["a.png", "z", 2, 2], ["b.png", "q", 2, 0], ["b.png", "z", 2, 1]])
+        w.writerow(["file", "reader", "n", "found", "located"])
+        w.writerows([["a.png", "q", 2, 2, 2], ["a.png", "z", 2, 2, ""], ["b.png", "q", 2, 0, 1],
+                     ["b.png", "z", 2, 1, ""]])
     res, readers = rep.rates(manifest, per)
     assert readers == ["q", "z"] and res["factor=blur sigma=1.4"]["z"] == [1, 2]
+    assert res["factor=blur sigma=1.4"]["q located"] == [1, 2] and "z located" not in res["factor=nominal"]
     meta = dict(machine="m", commit="c", args="", frames=2, codes=4, size="640x480", seed=0, per_bin=1, gen_s=0,
                 score_s=0, versions=[])
     md = rep.render(res, readers, "q", "z", meta, np.zeros((0, 2)), 0)
-    assert "| blur | sigma=1.4 | 2 | 0 (0%) ▼ | 1 (50%) |" in md
-    assert "| nominal | - | 2 | 2 (100%) | 2 (100%) |" in md
+    assert "| blur | sigma=1.4 | 2 | 0 (0%) ▼ | 1 (50%) | 1 (50%) |" in md
+    assert "| nominal | - | 2 | 2 (100%) | 2 (100%) | 2 (100%) |" in md
     assert "- blur sigma=1.4: 0/2 vs 1/2 (-50 points)" in md
