@@ -12,7 +12,7 @@ per frame the best and median wall time of each tree and new/old ratios of both.
 from __future__ import annotations
 
 import argparse
-import importlib
+import importlib.util
 import shutil
 import sys
 import tempfile
@@ -26,10 +26,15 @@ from bench.synth import make_frame
 
 def load_old(tree: Path):
     tmp = Path(tempfile.mkdtemp(prefix="qrreader-ab-"))
-    shutil.copytree(tree / "src" / "qrreader", tmp / "src" / "qrreader_old")
+    pkg = tmp / "src" / "qrreader_old"
+    shutil.copytree(tree / "src" / "qrreader", pkg)
     shutil.copytree(tree / "kernels", tmp / "kernels")          # found as in a source tree
-    sys.path.append(str(tmp / "src"))
-    return importlib.import_module("qrreader_old")
+    spec = importlib.util.spec_from_file_location("qrreader_old", pkg / "__init__.py",
+                                                  submodule_search_locations=[str(pkg)])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["qrreader_old"] = mod
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def main(argv=None) -> int:
