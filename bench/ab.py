@@ -57,9 +57,9 @@ def main(argv=None) -> int:
     for name, g in frames:                                   # warm-up: program builds, buffers
         for r in readers.values():
             r.decode(g)
-    for _ in range(args.repeat):
+    for k in range(args.repeat):
         for name, g in frames:
-            for tree, r in readers.items():
+            for tree, r in (list(readers.items())[::-1] if k % 2 else readers.items()):   # who goes first alternates
                 t0 = time.perf_counter()
                 r.decode(g)
                 times[(name, tree)].append(1e3 * (time.perf_counter() - t0))
