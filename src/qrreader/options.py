@@ -24,9 +24,10 @@ from .threshold import check_window
 # a small ZBar budget, balanced drops the lost-finder search and halves the budget; both have a deadline.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "zbar_budget": 30, "max_failures": 6, "deadline_ms": 90.0},
-    "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "max_failures": 4,
-             "zbar_budget": 12, "deadline_ms": 50.0},
+    "balanced": {"lost_finders": False, "faint_when_empty": False, "zbar_budget": 30, "max_failures": 6,
+                 "deadline_ms": 90.0},
+    "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
+             "max_failures": 4, "zbar_budget": 12, "deadline_ms": 50.0},
 }
 
 
@@ -50,6 +51,7 @@ class ReaderOptions:
     extra_passes: bool = True             # more passes when finder patterns are left over that no code used
     small_frame_pixels: int = 250_000     # frames up to this size are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
+    faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at half the offset C
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
     # --- time
     deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none

@@ -13,14 +13,20 @@ def reasons(plan):
     return [p.reason for p in plan]
 
 
-def test_nothing_left_over_and_nothing_read_in_a_large_frame_gives_only_the_scaled_down_pass():
+def test_nothing_found_in_a_large_frame_gives_a_half_offset_pass_and_the_scaled_down_pass():
     plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
-    assert reasons(plan) == ["scaled down (nothing read)"]
-    assert plan[0].if_nothing_read and plan[0].scale == 2 and plan[0].window == 91 and plan[0].region is None
+    assert reasons(plan) == ["half offset (nothing found)", "scaled down (nothing read)"]
+    assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 5, None)
+    assert plan[1].if_nothing_read and plan[1].scale == 2 and plan[1].window == 91 and plan[1].region is None
 
 
-def test_a_vga_frame_with_nothing_left_over_gets_no_more_passes():
-    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions()) == []
+def test_a_vga_frame_with_nothing_found_gets_the_half_offset_pass_only():
+    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["half offset (nothing found)"]
+    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False)) == []
+
+
+def test_a_frame_that_read_a_code_and_left_nothing_gets_no_more_passes():
+    assert plan_passes(PassOutcome(), [4.0], VGA, 41, ReaderOptions()) == []
 
 
 def test_left_overs_that_look_like_finders_and_want_another_window_get_a_fitted_window_and_half_offset():
@@ -72,13 +78,14 @@ def test_small_frames_run_three_extra_passes_at_most_others_two():
 def test_a_given_window_turns_the_fitted_and_size_passes_off():
     plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [3.0], THUMB, 33, ReaderOptions(window=33))
     assert reasons(plan) == ["half offset (faint codes)"]
-    assert plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33)) == []
+    assert reasons(plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33))) == ["half offset (nothing found)"]
 
 
 def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
     assert plan_passes(out, [], VGA, 41, ReaderOptions(extra_passes=False)) == []
-    assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False)) == []
+    assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False,
+                                                                faint_when_empty=False)) == []
     assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
 
 
