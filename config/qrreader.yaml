@@ -1,44 +1,67 @@
-# Private parameters of qrreader_node (loaded by launch/qrreader.launch; any of them can be overridden
-# there). The node's built-in defaults are the same values (test/ros/test_config.py checks they agree).
+# Private parameters of qrreader_node (loaded by launch/qrreader.launch; any of them can be
+# overridden there). Generated from src/qrreader/ros/params.py (python -m qrreader.ros.params
+# --write); the node's built-in defaults are the same values (test/ros/test_config.py).
 
 # Image input
-compressed: false     # false: subscribe <image> (sensor_msgs/Image);
-                      # true: subscribe <image>/compressed (sensor_msgs/CompressedImage, jpeg/png)
+image_transport: "raw"      # image_transport as every image_transport node takes it
+                            # (_image_transport:=compressed): raw subscribes image (sensor_msgs/Image),
+                            # compressed subscribes <image>/compressed (sensor_msgs/CompressedImage,
+                            # jpeg/png)
+compressed: false           # true is the same as image_transport: compressed (older name)
+max_rate: 0.0               # [Hz] read at most this many frames per second; the others are skipped in the
+                            # callback and counted (frames skipped (max_rate)); 0 = every frame
 
 # Detector (qrreader.Reader)
-backend: auto         # "auto" (OpenCL when a device works, else NumPy) | "opencl" | "numpy"
-device: ""            # OpenCL device selector: "gpu", "cpu", "P:D" indices or part of the device name;
-                      # "" = $QRREADER_OPENCL_DEVICE, else the first GPU, else the first device
-window: 0             # adaptive-threshold window side, pixels, odd; 0 = chosen from the image size
-C: 10                 # adaptive-threshold offset, grey levels (0-255): a pixel is dark when it is
-                      # more than C below its window mean
+backend: "auto"             # auto (OpenCL when a device works, else NumPy), opencl, numpy
+device: ""                  # OpenCL device: gpu, cpu, P:D indices or part of the device name; empty:
+                            # $QRREADER_OPENCL_DEVICE, else the first GPU, else the first device
+window: 0                   # [pixels, odd] adaptive-threshold window side (an even value is raised by one);
+                            # 0 = chosen from the image size
+C: 10                       # [grey levels (0-255)] adaptive-threshold offset: a pixel is dark when it is
+                            # more than C below its window mean
 
-# Logging (diagnostics: /diagnostics, every ~diagnostic_period s, default 1)
-stats_period: 10.0    # seconds between "frames received / processed / dropped / skipped" log lines;
-                      # 0 = never
+# Logging and diagnostics
+stats_period: 10.0          # [s] period of the received/processed/dropped/skipped log line; 0 = never
+frame_timeout: 5.0          # [s] diagnostics WARN when no frame arrived for this long while the image is
+                            # subscribed and somebody listens to an output; 0 = never
+master_check_period: 2.0    # [s] how often the node asks the master whether it was restarted (then it
+                            # registers its topics, services and parameters again); 0 = never
 
-# Lazy processing: frames are only read while somebody subscribes to an output (qr_codes, barcode,
-# ~debug_image, ~markers, or /tf when poses are on)
-lazy: true            # false: read every frame even without subscribers
-lazy_unsubscribe: false  # true: also unsubscribe from the image meanwhile (no transfer at all; the
-                      # first frame after a new subscriber then takes a subscription round trip)
+# Lazy processing
+lazy: true                  # read frames only while somebody subscribes to an output: qr_codes, barcode,
+                            # ~debug_image, ~markers, or /tf when poses are on (camera_info used and a code
+                            # size set); the first subscriber resumes it
+lazy_unsubscribe: false     # with ~lazy: also unsubscribe from the image while nobody listens (saves the
+                            # transfer; barcode_reader_node: true)
 
-# Pose from camera_info (sensor_msgs/CameraInfo beside the image: /camera/image_raw -> /camera/camera_info,
-# or remap camera_info:=...). No camera_info or no code size: no pose, no error.
-use_camera_info: true
-rectified: false      # false: raw image, camera model K + D; true: rectified image (image_rect...), P, no distortion
-code_size: 0.0        # side of a code, metres (outer corners, without the quiet zone); 0 = unknown: no pose
-code_sizes: {}        # payload regex (full match) -> side, metres; the first matching entry wins, e.g.
-                      #   code_sizes: {"dock_.*": 0.20, "shelf-[0-9]+": 0.08}
-refine_corners: true  # refit the corners to the finder patterns' straight outer edges before the pose
-publish_tf: true      # one TF frame per code with a pose, parent = the image's frame_id, image stamp
-tf_frame_prefix: "qr_"  # child frame = prefix + payload (letters, digits, _; others -> _) ...
-tf_frame_name: payload  # ... "payload" | "index" (prefix + the code's index in the frame)
+# Pose from camera_info
+use_camera_info: true       # subscribe camera_info for poses; without one there is simply no pose (no
+                            # warning)
+rectified: false            # false: raw images (image_raw), camera model K and D; true: rectified images
+                            # (image_rect, image_rect_color), P's left 3x3 and no distortion
+code_size: 0.0              # [m] side of the codes (outer corners of the symbol, without the quiet zone)
+                            # that no ~code_sizes pattern matches; 0 = unknown: no pose
+code_sizes: {}              # [regex: m] payload pattern (Python regex, full match) -> side; the first
+                            # matching entry wins, e.g. {"dock_.*": 0.20, "shelf-[0-9]+": 0.08}
+refine_corners: true        # before the pose, refit the corners to straight lines along the code's four
+                            # outer edges (the reader's fourth corner is often a pixel or more off)
 
-# zbar_ros compatibility: std_msgs/String on `barcode`, one message per code
-publish_barcode: false  # barcode_reader_node: true
-throttle_repeated_barcodes: 0.0  # s: a payload is published again only this long after it was; 0 = always
+# TF frames
+publish_tf: true            # broadcast a TF frame per code with a pose
+tf_frame_scope: "node"      # what the child frame name starts with, so that two nodes seeing the same code
+                            # publish two frames: node: the node's name (left/qrreader/qr_dock_7), frame:
+                            # the image's frame_id (left_optical/qr_dock_7), none: nothing (qr_dock_7, one
+                            # name for every camera)
+tf_frame_prefix: "qr_"      # child frame name prefix (after the scope)
+tf_frame_name: "payload"    # payload: prefix + payload with every character but letters, digits and _
+                            # turned into _ (64 at most; a name taken in the same frame gets _<index>);
+                            # index: prefix + the code's index in the frame
+
+# zbar_ros compatibility (std_msgs/String on `barcode`)
+publish_barcode: false      # publish barcode (barcode_reader_node: true)
+throttle_repeated_barcodes: 0.0  # [s] zbar_ros's parameter: a payload published at t is not published again
+                            # before t + this (seeing it meanwhile does not extend it); 0 = every reading
 
 # rviz
-publish_markers: false  # visualization_msgs/MarkerArray on ~markers (code square + text per posed code)
-marker_lifetime: 0.0  # s; 0 = until the next array replaces them
+publish_markers: false      # publish ~markers
+marker_lifetime: 0.0        # [s] marker lifetime; 0 = until the next array replaces them

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from sensor_msgs.msg import CameraInfo
 
-from qrreader.ros import diagnostics, pose
+from qrreader import pose
+from qrreader.ros import diagnostics
 from qrreader.ros.barcode import RepeatThrottle
 from qrreader.ros.node import odd_window
 

@@ -11,6 +11,7 @@ OK, WARN, ERROR = 0, 1, 2
 WINDOW_S = 5.0          # rates and shares over the last 5 s
 MOST = 0.5              # "dropping most frames": more than half of those received in the window
 MIN_FRAMES = 5          # ... and at least this many received (one dropped frame of two is no pattern)
+COUNTERS = ("received", "processed", "dropped", "limited", "skipped", "idle", "debug", "cut_short")
 
 
 @dataclass
@@ -19,9 +20,11 @@ class Snapshot:
     received: int = 0
     processed: int = 0
     dropped: int = 0
+    limited: int = 0
     skipped: int = 0
     idle: int = 0
     debug: int = 0
+    cut_short: int = 0
     codes: int = 0
     latency_sum: float = 0.0
     latency_n: int = 0
@@ -62,8 +65,7 @@ class Stats:
         the window start is the oldest snapshot not older than window_s."""
         with self._lock:
             snap = Snapshot(t=now, latency_max=self._latency_max, **self._sums,
-                            **{k: counts.get(k, 0) for k in ("received", "processed", "dropped", "skipped", "idle",
-                                                        "debug")})
+                            **{k: counts.get(k, 0) for k in COUNTERS})
             self._latency_max = 0.0
         self._history.append(snap)
         while len(self._history) > 2 and now - self._history[1].t >= self.window_s:
@@ -73,26 +75,38 @@ class Stats:
 
 
 def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, backend: str, requested: str,
-             device: str | None, input_topic: str, wanted: bool, camera_info: str) -> Status:
-    """Level, message and key/values for one diagnostics update."""
+             device: str | None, input_topic: str, wanted: bool, camera_info: str, expected_type: str = "",
+             topic_type: str = "", since_frame: float | None = None, frame_timeout: float = 0.0,
+             max_rate: float = 0.0) -> Status:
+    """Level, message and key/values for one diagnostics update.
+
+    topic_type: the image topic's type at the master ("" unknown), ERROR when it is not expected_type;
+    since_frame: seconds since the last frame (or since subscribing; None: not subscribed), WARN beyond
+    frame_timeout (> 0)."""
     dt = now.t - start.t
-    d = {k: getattr(now, k) - getattr(start, k) for k in ("received", "processed", "dropped", "skipped", "idle",
-                                                         "codes", "latency_sum", "latency_n", "decode_sum")}
+    d = {k: getattr(now, k) - getattr(start, k) for k in COUNTERS + ("codes", "latency_sum", "latency_n",
+                                                                      "decode_sum")}
     rate = (lambda n: n / dt) if dt > 0 else (lambda n: 0.0)
+    latency = f"{1000 * d['latency_sum'] / d['latency_n']:.1f}" if d["latency_n"] else "-"
     values = {
         "input topic": input_topic,
+        "input topic type": topic_type or "no publisher",
         "input rate (Hz)": f"{rate(d['received']):.2f}",
         "processed rate (Hz)": f"{rate(d['processed']):.2f}",
         "dropped rate (Hz)": f"{rate(d['dropped']):.2f}",
+        "max_rate (Hz)": f"{max_rate:g}" if max_rate > 0 else "none",
         "window (s)": f"{dt:.1f}",
+        "since last frame (s)": f"{since_frame:.1f}" if since_frame is not None else "not subscribed",
         "frames received": str(now.received),
         "frames processed": str(now.processed),
         "frames dropped (a newer one arrived)": str(now.dropped),
+        "frames skipped (max_rate)": str(now.limited),
         "frames skipped (unreadable)": str(now.skipped),
         "frames ignored (no subscribers)": str(now.idle),
+        "frames cut short (deadline)": str(now.cut_short),
         "codes read": str(now.codes),
         "debug images drawn": str(now.debug),
-        "latency mean (ms)": f"{1000 * d['latency_sum'] / d['latency_n']:.1f}" if d["latency_n"] else "-",
+        "latency mean (ms)": latency,
         "latency max (ms)": f"{1000 * history_max_latency:.1f}" if d["latency_n"] else "-",
         "decode time mean (ms)": f"{1000 * d['decode_sum'] / d['processed']:.1f}" if d["processed"] else "-",
         "backend": backend,
@@ -101,9 +115,14 @@ def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, back
         "camera_info": camera_info,
         "subscribers": "yes" if wanted else "none (not processing)",
     }
+    if topic_type and expected_type and topic_type != expected_type:
+        return Status(ERROR, f"{input_topic} is {topic_type}, the node reads {expected_type} "
+                             "(~image_transport / ~compressed)", values)
     problems = []
     if backend == "numpy" and requested != "numpy":
         problems.append("fell back to the NumPy backend (OpenCL unavailable)")
+    if since_frame is not None and frame_timeout > 0 and since_frame > frame_timeout:
+        problems.append(f"no frame on {input_topic} for {since_frame:.0f} s")
     if d["received"] >= MIN_FRAMES and d["dropped"] > MOST * d["received"]:
         problems.append(f"dropping most frames ({d['dropped']} of {d['received']} in {dt:.0f} s): "
                         "the reader is slower than the camera")
@@ -115,4 +134,6 @@ def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, back
         return Status(OK, "idle: nobody subscribes to an output", values)
     if not d["received"]:
         return Status(OK, f"waiting for frames on {input_topic}", values)
-    return Status(OK, f"reading {rate(d['processed']):.1f} of {rate(d['received']):.1f} frames/s", values)
+    summary = (f"reading {rate(d['processed']):.1f} of {rate(d['received']):.1f} frames/s, latency {latency} ms; "
+               f"in {dt:.0f} s {d['dropped']} dropped, {d['limited']} over max_rate, {d['cut_short']} cut short")
+    return Status(OK, summary, values)

@@ -1,12 +1,13 @@
 """The qrreader node: camera frames in, qrreader/QRCodeArray out, never lagging behind the camera.
 
-The subscriber callback only parks the newest frame in a one-slot mailbox; a worker thread takes it from
-there, so a frame that arrives while another one waits replaces it (counted as dropped) and the node
-always works on the latest frame.
+The subscriber callback only counts, applies ~max_rate and parks the newest frame in a one-slot mailbox
+(mailbox.py); a worker thread takes it from there and runs process(): convert, detect, publish. A frame
+that arrives while another one waits replaces it (counted as dropped).
 
-Around that (README, ROS section): code poses from camera_info and TF frames (pose.py), the debug image
-and rviz markers (viz.py), zbar_ros's `barcode` topic with its repeat throttling (barcode.py), lazy
-processing, diagnostics (diagnostics.py) and dynamic_reconfigure (cfg/QRReader.cfg).
+Around that (README, ROS section): parameters (params.py, the one table), code poses and TF frames
+(posing.py, qrreader.pose), the debug image and rviz markers (viz.py), zbar_ros's `barcode` topic
+(barcode.py), lazy processing, diagnostics and dynamic_reconfigure (upkeep.py) and re-registration after
+a master restart (master.py).
 """
 from __future__ import annotations
 
@@ -22,39 +23,20 @@ from cv_bridge import CvBridge
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 import qrreader
+from qrreader import pose
 from qrreader.msg import QRCodeArray
 
-from . import convert, diagnostics, pose, viz
+from . import convert, diagnostics, posing, viz
 from .barcode import RepeatThrottle
+from .mailbox import Mailbox, RateLimit
+from .master import MasterWatch
+from .params import DEFAULTS, DETECTOR, check_choices, reader_kwargs
+from .upkeep import Upkeep
 
-# Defaults of the private parameters; config/qrreader.yaml documents the same values (test_config.py).
-_reconfigure_servers: dict = {}   # node name -> dynamic_reconfigure Server of this process
-
-DEFAULTS = {
-    "compressed": False,
-    "backend": "auto",
-    "device": "",
-    "window": 0,
-    "C": 10,
-    "stats_period": 10.0,
-    "lazy": True,
-    "lazy_unsubscribe": False,
-    "use_camera_info": True,
-    "rectified": False,
-    "code_size": 0.0,
-    "code_sizes": {},
-    "refine_corners": True,
-    "publish_tf": True,
-    "tf_frame_prefix": "qr_",
-    "tf_frame_name": "payload",
-    "publish_barcode": False,
-    "throttle_repeated_barcodes": 0.0,
-    "publish_markers": False,
-    "marker_lifetime": 0.0,
-}
+__all__ = ["DEFAULTS", "DETECTOR", "QRReaderNode", "load_params", "make_reader", "odd_window", "main"]
 
 BUFF_SIZE = 2 ** 24  # rospy's socket buffer: must hold a whole frame (1080p bgr8 is 6.2 MB)
-DETECTOR = ("backend", "device", "window", "C")   # rebuilding the Reader is needed when one changes
+COUNTS = ("received", "processed", "dropped", "limited", "skipped", "idle", "debug", "cut_short")
 
 
 def load_params(defaults: dict | None = None) -> dict:
@@ -63,8 +45,7 @@ def load_params(defaults: dict | None = None) -> dict:
 
 
 def make_reader(params: dict) -> qrreader.Reader:
-    return qrreader.Reader(backend=params["backend"], window=int(params["window"]) or None,
-                           C=params["C"], device=params["device"] or None)
+    return qrreader.Reader(**reader_kwargs(dict(params, window=odd_window(params["window"]))))
 
 
 def odd_window(window: int) -> int:
@@ -73,6 +54,11 @@ def odd_window(window: int) -> int:
     if window <= 0:
         return 0
     return max(3, window | 1)
+
+
+def transport(params: dict) -> str:
+    """~image_transport, with ~compressed: true as its older alias."""
+    return "compressed" if params["compressed"] else params["image_transport"]
 
 
 def _connections(pub) -> int:
@@ -96,16 +82,18 @@ class _Wake(rospy.SubscribeListener):
         self.event.set()
 
 
-class QRReaderNode:
+class QRReaderNode(Upkeep):
     def __init__(self, params: dict, reader: qrreader.Reader | None = None):
         self.params = dict(DEFAULTS, **params)
         p = self.params
+        check_choices(p)
         self.reader = reader or make_reader(p)
         self._reader_lock = threading.Lock()      # decode and Reader rebuilds (dynamic_reconfigure)
         self.bridge = CvBridge()
-        self._mailbox = None
-        self._cond = threading.Condition()
-        self.counts = dict(received=0, processed=0, dropped=0, skipped=0, idle=0, debug=0)
+        self.mailbox = Mailbox()
+        self.rate_limit = RateLimit(p["max_rate"])
+        self._count_lock = threading.Lock()
+        self.counts = dict.fromkeys(COUNTS, 0)
         self._decode_s = 0.0
         self.stats = diagnostics.Stats()
         self._wake = threading.Event()
@@ -129,12 +117,11 @@ class QRReaderNode:
         if p["publish_tf"]:
             import tf2_ros
             self.tf = tf2_ros.TransformBroadcaster()
-        if p["tf_frame_name"] not in ("payload", "index"):
-            raise ValueError(f"~tf_frame_name must be 'payload' or 'index', got {p['tf_frame_name']!r}")
         self.sizes = pose.CodeSizes(p["code_size"], p["code_sizes"])
+        self.tf_scope = rospy.get_name().strip("/") + "/" if p["tf_frame_scope"] == "node" else ""
 
         # inputs
-        if p["compressed"]:
+        if transport(p) == "compressed":
             # Debian has no compressed image_transport plugin: subscribe <image>/compressed directly,
             # after remapping `image` (as image_transport names it).
             self.input_topic, self._msg_type = rospy.resolve_name("image") + "/compressed", CompressedImage
@@ -156,6 +143,7 @@ class QRReaderNode:
         threading.Thread(target=self._work, name="qrreader-worker", daemon=True).start()
         self._sub_lock = threading.Lock()
         self.sub = None
+        self.last_frame = time.monotonic()       # or the last (re)subscription: ~frame_timeout counts from it
         if not (p["lazy"] and p["lazy_unsubscribe"]) or self.wanted():
             self._subscribe()
         rospy.loginfo("qrreader: reading %s (%s), publishing %s; backend %s%s%s", self.input_topic,
@@ -164,17 +152,14 @@ class QRReaderNode:
                       f"; poses from {self.info_topic}" if self.info_sub and self.sizes.any else "")
         if p["lazy"]:
             threading.Thread(target=self._watch, name="qrreader-subscribers", daemon=True).start()
-        self._stats_period = p["stats_period"]
-        if self._stats_period > 0:
-            self._last_counts = dict(self.counts)
-            rospy.Timer(rospy.Duration(self._stats_period), self._log_stats)
-        self._start_diagnostics()
-        self._start_reconfigure()
+        self._start_upkeep()
+        self.master_watch = MasterWatch(p["master_check_period"], self.params)
 
     # ---- input ---------------------------------------------------------------------------------------
     def _subscribe(self):
         with self._sub_lock:
             if self.sub is None:
+                self.last_frame = time.monotonic()
                 self.sub = rospy.Subscriber(self.input_topic, self._msg_type, self._on_frame, queue_size=1,
                                             buff_size=BUFF_SIZE, tcp_nodelay=True)
 
@@ -221,111 +206,102 @@ class QRReaderNode:
             self._camera_problem = str(exc)
             rospy.logwarn_throttle(30.0, "qrreader: %s: %s; no poses", self.info_topic, exc)
 
+    def _count(self, key: str, n: int = 1) -> None:
+        with self._count_lock:
+            self.counts[key] += n
+
     def _on_frame(self, msg):
-        with self._cond:
-            self.counts["received"] += 1
-            if self.params["lazy"] and not self.wanted():
-                self.counts["idle"] += 1
-                return
-            if self._mailbox is not None:
-                self.counts["dropped"] += 1
-            self._mailbox = msg
-            self._cond.notify()
+        """The image callback: skip when nobody listens or beyond ~max_rate, else park for the worker."""
+        now = time.monotonic()
+        self.last_frame = now
+        self._count("received")
+        if self.params["lazy"] and not self.wanted():
+            self._count("idle")
+        elif not self.rate_limit.accept(now):
+            self._count("limited")
+        elif self.mailbox.put(msg):
+            self._count("dropped")
 
     def _work(self):
         while not rospy.is_shutdown():
-            with self._cond:
-                if self._mailbox is None:
-                    self._cond.wait(0.5)  # wake now and then to notice shutdown
-                msg, self._mailbox = self._mailbox, None
-            if msg is not None:
-                try:
-                    self.process(msg)
-                except Exception:  # publishing or the extras failed: the worker must serve the next frame
-                    self.counts["skipped"] += 1
-                    rospy.logerr_throttle(5.0, "qrreader: failed after reading a frame (%d skipped so far)",
-                                          self.counts["skipped"], exc_info=True)
+            msg = self.mailbox.take(0.5)  # wake now and then to notice shutdown
+            if msg is None:
+                continue
+            try:
+                self.process(msg)
+            except Exception:  # publishing or the extras failed: the worker must serve the next frame
+                self._count("skipped")
+                rospy.logerr_throttle(5.0, "qrreader: failed after reading a frame (%d skipped so far)",
+                                      self.counts["skipped"], exc_info=True)
 
-    # ---- one frame -----------------------------------------------------------------------------------
+    # ---- one frame: convert, detect, publish ----------------------------------------------------------
     def process(self, msg):
         """Read one frame and publish its codes; a frame that cannot be read is logged and skipped."""
+        image = self._convert(msg)
+        codes = self._detect(image) if image is not None else None
+        if codes is not None:
+            self._publish(msg, image, codes)
+
+    def _convert(self, msg):
         try:
-            image = self._to_array(msg, self.bridge)
+            return self._to_array(msg, self.bridge)
+        except convert.BadFrame as exc:
+            self._skip("skipped a frame", exc)
+        except Exception:  # a bug in a conversion: keep serving the next frames
+            self._skip("failed on a frame", None)
+        return None
+
+    def _detect(self, image):
+        try:
             with self._reader_lock:
                 t0 = time.perf_counter()
                 codes = self.reader.decode(image)
                 decode_s = time.perf_counter() - t0
-            self._decode_s += decode_s
-        except (convert.BadFrame, qrreader.QRReaderError) as exc:
-            self.counts["skipped"] += 1
-            rospy.logwarn_throttle(5.0, "qrreader: skipped a frame (%d so far): %s", self.counts["skipped"], exc)
-            return
+                stats = getattr(self.reader, "last_stats", None)
+        except qrreader.QRReaderError as exc:
+            self._skip("skipped a frame", exc)
+            return None
         except Exception:  # a bug or a device failure: keep serving the next frames
-            self.counts["skipped"] += 1
-            rospy.logerr_throttle(5.0, "qrreader: failed on a frame (%d skipped so far)", self.counts["skipped"],
+            self._skip("failed on a frame", None)
+            return None
+        self._decode_s += decode_s
+        self._last_decode_s = decode_s
+        if getattr(stats, "cut_short", False):     # the reader's deadline stopped it (stats.FrameStats)
+            self._count("cut_short")
+        return codes
+
+    def _skip(self, what, exc):
+        self._count("skipped")
+        if exc is None:
+            rospy.logerr_throttle(5.0, "qrreader: %s (%d skipped so far)", what, self.counts["skipped"],
                                   exc_info=True)
-            return
+        else:
+            rospy.logwarn_throttle(5.0, "qrreader: %s (%d so far): %s", what, self.counts["skipped"], exc)
+
+    def _publish(self, msg, image, codes):
         out = convert.codes_to_msg(codes, msg.header)
         try:
-            poses = self._poses(codes, out, image, msg.header)
+            poses = posing.fill_poses(self, codes, out, image, msg.header)
         except Exception:  # never lose the codes over a pose
             rospy.logerr_throttle(5.0, "qrreader: pose estimation failed", exc_info=True)
             poses = [None] * len(codes)
         # serialize once before publishing: rospy writes a message to every subscriber's socket as it
         # serializes it, and a failure half way (a string that is not UTF-8) would break those streams
         out.serialize(io.BytesIO())
-        self.counts["processed"] += 1
+        self._count("processed")
         self.pub.publish(out)
         self._publish_extras(codes, out, poses, image, msg.header)
         stamp = msg.header.stamp
         latency = (rospy.Time.now() - stamp).to_sec() if not stamp.is_zero() else None
-        self.stats.processed(latency, decode_s, len(codes))
-
-    def _poses(self, codes, out, image, header):
-        """Fills the pose fields of out.codes; returns per code (Pose, side) or None."""
-        poses = [None] * len(codes)
-        camera = self.camera
-        if camera is None or not codes or not self.sizes.any:
-            return poses
-        h, w = image.shape[:2]
-        if not camera.fits(w, h):
-            self._warn_once("size", "qrreader: camera_info is for %dx%d images, the frames are %dx%d: no poses",
-                            camera.width, camera.height, w, h, throttle=30.0)
-            return poses
-        if camera.frame_id and header.frame_id and camera.frame_id != header.frame_id:
-            self._warn_once("frame", "qrreader: camera_info frame %r differs from the image's %r (using it anyway)",
-                            camera.frame_id, header.frame_id)
-        grey = image if self.params["refine_corners"] else None
-        names = pose.frame_names([c.text for c in codes], self.params["tf_frame_prefix"],
-                                 self.params["tf_frame_name"])
-        for i, (code, m) in enumerate(zip(codes, out.codes)):
-            side = self.sizes(code.text)
-            if side <= 0:
-                continue
-            modules = 17 + 4 * code.version if code.version else 0
-            p = pose.solve(code.corners, side, camera, grey=grey, modules=modules, inverted=code.inverted,
-                           max_reprojection_px=max(3.0, 0.5 * code.module_size))
-            if p is None:
-                continue
-            poses[i] = (p, side)
-            m.pose_valid = True
-            m.side_length = side
-            pp = m.pose.pose
-            pp.position.x, pp.position.y, pp.position.z = (float(v) for v in p.tvec)
-            pp.orientation.x, pp.orientation.y, pp.orientation.z, pp.orientation.w = (float(v) for v in
-                                                                                      p.quaternion)
-            m.pose.covariance = [float(v) for v in p.covariance.ravel()]
-            if self.tf is not None and header.frame_id:
-                m.child_frame_id = names[i]
-        return poses
+        self.stats.processed(latency, self._last_decode_s, len(codes))
 
     def _publish_extras(self, codes, out, poses, image, header):
         if self.tf is not None:
-            transforms = [self._transform(m, header) for m in out.codes if m.pose_valid and m.child_frame_id]
+            transforms = [posing.transform(m, header) for m in out.codes if m.pose_valid and m.child_frame_id]
             if transforms:
                 self.tf.sendTransform(transforms)
             elif any(m.pose_valid for m in out.codes) and not header.frame_id:
-                self._warn_once("noframe", "qrreader: the images have no frame_id: poses but no TF frames")
+                self.warn_once("noframe", "qrreader: the images have no frame_id: poses but no TF frames")
         if self.barcode_pub is not None:
             now = rospy.get_time()
             for code in codes:
@@ -336,124 +312,16 @@ class QRReaderNode:
             dmsg = self.bridge.cv2_to_imgmsg(debug, "bgr8")
             dmsg.header = header
             self.debug_pub.publish(dmsg)
-            self.counts["debug"] += 1
+            self._count("debug")
         if self.markers_pub is not None and _connections(self.markers_pub):
             self.markers_pub.publish(viz.markers(out, header, self.params["marker_lifetime"]))
 
-    @staticmethod
-    def _transform(m, header):
-        from geometry_msgs.msg import TransformStamped
-
-        t = TransformStamped()
-        t.header.stamp = header.stamp
-        t.header.frame_id = header.frame_id
-        t.child_frame_id = m.child_frame_id
-        p = m.pose.pose
-        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = \
-            p.position.x, p.position.y, p.position.z
-        t.transform.rotation = p.orientation
-        return t
-
-    def _warn_once(self, key, fmt, *args, throttle=None):
+    def warn_once(self, key, fmt, *args, throttle=None):
         if throttle is not None:
             rospy.logwarn_throttle(throttle, fmt, *args)
         elif key not in self._warned:
             self._warned.add(key)
             rospy.logwarn(fmt, *args)
-
-    # ---- statistics, diagnostics, reconfiguration ------------------------------------------------------
-    def _log_stats(self, _event):
-        now = dict(self.counts)
-        delta = {k: now[k] - self._last_counts.get(k, 0) for k in now}
-        if delta["received"] or delta["skipped"]:
-            ms = 1000.0 * self._decode_s / max(delta["processed"], 1)
-            rospy.loginfo("qrreader: last %.0f s: %d frames received, %d processed (%.1f ms each), "
-                          "%d dropped (newer frame arrived), %d skipped (unreadable), %d ignored (no subscribers)",
-                          self._stats_period, delta["received"], delta["processed"], ms, delta["dropped"],
-                          delta["skipped"], delta["idle"])
-        self._last_counts = now
-        self._decode_s = 0.0
-
-    def _start_diagnostics(self):
-        import diagnostic_updater
-
-        self.updater = diagnostic_updater.Updater()
-        self.updater.setHardwareID(self.reader.device_name or "cpu")
-        self.updater.add("reader", self._diagnose)
-        rospy.Timer(rospy.Duration(0.25), self._update_diagnostics)
-
-    def _update_diagnostics(self, _event):
-        # the updater reads a parameter from the master: while the master is away that raises, and an
-        # exception would end the Timer thread (no /diagnostics for good)
-        try:
-            self.updater.update()
-        except Exception as exc:  # noqa: BLE001
-            rospy.logwarn_throttle(30.0, "qrreader: diagnostics not updated: %s", exc)
-
-    def camera_info_state(self) -> str:
-        if self.camera is not None:
-            sizes = "no code size set: no poses" if not self.sizes.any else "poses on"
-            return f"{self.camera.width}x{self.camera.height} from {self.info_topic} ({sizes})"
-        return self._camera_problem
-
-    def _diagnose(self, stat):
-        with self._cond:
-            counts = dict(self.counts)
-        now, start, lat_max = self.stats.snapshot(time.monotonic(), counts)
-        reader = self.reader
-        status = diagnostics.evaluate(
-            now, start, lat_max, backend=reader.backend_name,
-            requested=getattr(reader, "requested_backend", self.params["backend"]), device=reader.device_name,
-            input_topic=self.input_topic, wanted=self.wanted(), camera_info=self.camera_info_state())
-        stat.summary(status.level, status.message)
-        for k, v in status.values.items():
-            stat.add(k, v)
-        self.updater.setHardwareID(reader.device_name or "cpu")
-        return stat
-
-    def _start_reconfigure(self):
-        from dynamic_reconfigure.server import Server
-
-        from qrreader.cfg import QRReaderConfig
-
-        # one server per namespace and process: a second node object in the same process (tests) takes
-        # the namespace over instead of failing on "service already registered"
-        old = _reconfigure_servers.pop(rospy.get_name(), None)
-        if old is not None:
-            old.set_service.shutdown("replaced")
-            old.descr_topic.unregister()
-            old.update_topic.unregister()
-        self.reconfigure = Server(QRReaderConfig, self._on_reconfigure)
-        _reconfigure_servers[rospy.get_name()] = self.reconfigure
-
-    def _on_reconfigure(self, config, level):
-        """dynamic_reconfigure: a new Reader (built and warmed up under the reader lock, so no frame sees a
-        half-made one) when a detector parameter changed; on failure the old one stays and so do the old
-        values, which the server then reports back."""
-        config.window = odd_window(config.window)
-        detector = {k: config[k] for k in DETECTOR}
-        if any(detector[k] != self.params[k] for k in DETECTOR):
-            try:
-                with self._reader_lock:
-                    new = make_reader(dict(self.params, **detector))
-                    new.decode(np.zeros((64, 64), np.uint8))
-                    self.reader = new
-                self.params.update(detector)
-                rospy.loginfo("qrreader: reconfigured: backend %s%s, window %s, C %s", new.backend_name,
-                              f" on {new.device_name}" if new.device_name else "", config.window or "auto",
-                              config.C)
-            except (qrreader.QRReaderError, ValueError) as exc:
-                rospy.logerr("qrreader: cannot reconfigure the reader (%s); keeping %s", exc,
-                             ", ".join(f"{k}={self.params[k]!r}" for k in DETECTOR))
-                for k in DETECTOR:
-                    config[k] = self.params[k]
-        if config.throttle_repeated_barcodes != self.params["throttle_repeated_barcodes"]:
-            self.params["throttle_repeated_barcodes"] = config.throttle_repeated_barcodes
-            self.throttle.set_period(config.throttle_repeated_barcodes)
-        if config.code_size != self.params["code_size"]:
-            self.params["code_size"] = config.code_size
-            self.sizes = pose.CodeSizes(config.code_size, self.params["code_sizes"])
-        return config
 
 
 def camera_info_topic() -> str:

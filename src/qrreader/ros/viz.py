@@ -91,7 +91,7 @@ def _offset(pose, x, y, z):
     """The pose moved by (x, y, z) in its own frame."""
     from geometry_msgs.msg import Pose
 
-    from .pose import quaternion_to_rotation
+    from qrreader.pose import quaternion_to_rotation
 
     q = pose.orientation
     R = quaternion_to_rotation([q.x, q.y, q.z, q.w])
