@@ -1,9 +1,9 @@
 """Issue 6: the node when roscore restarts (a master of its own on another port, so the session's is untouched).
 
 What happens (rospy 1.15 on Debian 12): the connections made before the restart go on working - the camera
-that was publishing keeps being read and its subscribers keep getting codes - but the node does not register
-again with the new master, so a publisher or subscriber started after the restart never finds it
-(`rosnode list` lacks it). About 45 s.
+that was publishing keeps being read and its subscribers keep getting codes. rospy itself does not register
+again with the new master; the node's master watch (ros/master.py, ~master_check_period) does, so a
+publisher or subscriber started after the restart finds it (`rosnode list` lists it). About 45 s.
 """
 from __future__ import annotations
 
@@ -90,11 +90,12 @@ def answers(proc, since=0.0):
     return out
 
 
-def wait_answers(proc, since, n, timeout):
+def wait_answers(proc, since, n, timeout, text=None):
+    """The answers since `since` once n of them (n with this text, when given) arrived, or at timeout."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         got = answers(proc, since)
-        if len(got) >= n:
+        if len([r for r in got if text is None or r["texts"] == [text]]) >= n:
             return got
         time.sleep(0.25)
     return answers(proc, since)
@@ -118,8 +119,8 @@ def restarted(tmp_path_factory):
         master.start()
         t_restart = time.time()
         b = master.helper("cameraB", 15)
-        after_a = wait_answers(a, t_restart + 1, 8, 20)
-        after_b = wait_answers(b, 0, 1, 15)
+        after_a = wait_answers(a, t_restart + 1, 8, 20, text="from cameraA")
+        after_b = wait_answers(b, 0, 1, 15, text="from cameraB")
         nodes = subprocess.run(["rosnode", "list"], env=master.env, capture_output=True, text=True, timeout=30).stdout
         yield dict(node=node, after_a=after_a, after_b=after_b, nodes=nodes)
     finally:
@@ -132,17 +133,17 @@ def restarted(tmp_path_factory):
 
 def test_connections_made_before_a_master_restart_keep_working(restarted):
     assert restarted["node"].poll() is None, "the node died with the master"
-    assert len(restarted["after_a"]) >= 8
-    assert all(r["texts"] == ["from cameraA"] for r in restarted["after_a"])
+    # camera A's subscriber hears camera B's codes too once B has found the node (same topics)
+    own = [r for r in restarted["after_a"] if r["texts"] == ["from cameraA"]]
+    assert len(own) >= 8
+    assert all(r["texts"] in (["from cameraA"], ["from cameraB"]) for r in restarted["after_a"])
 
 
-@pytest.mark.xfail(strict=True, reason="node.py (rospy does not re-register with a restarted master): a camera or "
-                   "subscriber started after the restart never finds the node; needs a watchdog timer in the node "
-                   "that notices a new master (rosgraph.Master.getPid() changes or the node is missing from "
-                   "lookupNode) and exits non-zero, with respawn=\"true\" on the node in launch/qrreader.launch")
 def test_a_camera_started_after_a_master_restart_is_read(restarted):
+    """The node notices the new master (ros/master.py) and registers again: rosnode lists it, camera B
+    finds it, and B's subscriber gets the codes."""
     assert "/qr_restart" in restarted["nodes"].split()
-    assert restarted["after_b"] and restarted["after_b"][0]["texts"] == ["from cameraB"]
+    assert ["from cameraB"] in [r["texts"] for r in restarted["after_b"]]
 
 
 def test_no_thread_dies_while_the_master_is_away(restarted):
