@@ -2,8 +2,9 @@
   <!-- Reads QR codes in a camera stream; publishes qrreader/QRCodeArray on qr_codes (and poses, TF,
        ~debug_image, barcode, ~markers as configured: README). -->
   <arg name="image" default="/camera/image_raw"
-       doc="image topic to read (with compressed:=true the node subscribes IMAGE/compressed)"/>
-  <arg name="compressed" default="" doc="true: sensor_msgs/CompressedImage on IMAGE/compressed; empty: as in config"/>
+       doc="image topic to read (with image_transport:=compressed the node subscribes IMAGE/compressed)"/>
+  <arg name="image_transport" default="" doc="raw | compressed; empty: as in config"/>
+  <arg name="compressed" default="" doc="true: the same as image_transport:=compressed (older name); empty: as in config"/>
   <arg name="backend" default="" doc="auto | opencl | numpy; empty: as in config"/>
   <arg name="camera_info" default=""
        doc="sensor_msgs/CameraInfo topic for poses; empty: the camera_info beside IMAGE (/cam/image_raw -> /cam/camera_info)"/>
@@ -15,6 +16,7 @@
   <node pkg="qrreader" type="qrreader_node" name="$(arg node_name)" output="$(arg output)">
     <rosparam file="$(arg config)" command="load"/>
     <!-- after the YAML, so that a given launch argument wins -->
+    <param if="$(eval image_transport != '')" name="image_transport" type="str" value="$(arg image_transport)"/>
     <param if="$(eval compressed != '')" name="compressed" type="bool" value="$(arg compressed)"/>
     <param if="$(eval backend != '')" name="backend" type="str" value="$(arg backend)"/>
     <param if="$(eval code_size != '')" name="code_size" type="double" value="$(arg code_size)"/>

@@ -75,8 +75,9 @@ class NodeProcess:
         from sensor_msgs.msg import CompressedImage, Image
 
         self.ns, self.log_path = ns, log_path
-        args = [f"__name:=qrreader{ns.replace('/', '_')}", f"image:={ns}/image", f"qr_codes:={ns}/qr_codes",
-                f"_compressed:={str(compressed).lower()}"] + [f"_{k}:={v}" for k, v in params.items()]
+        args = [f"__name:=qrreader{ns.replace('/', '_')}", f"image:={ns}/image", f"qr_codes:={ns}/qr_codes"] + \
+            ([] if "image_transport" in params else [f"_compressed:={str(compressed).lower()}"]) + \
+            [f"_{k}:={v}" for k, v in params.items()]
         self._log = open(log_path, "w")
         self.proc = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", *args], stdout=self._log,
                                      stderr=subprocess.STDOUT, start_new_session=True)

@@ -82,7 +82,7 @@ def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, back
 
     topic_type: the image topic's type at the master ("" unknown), ERROR when it is not expected_type;
     since_frame: seconds since the last frame (or since subscribing; None: not subscribed), WARN beyond
-    frame_timeout (> 0)."""
+    frame_timeout (> 0) while somebody listens (wanted)."""
     dt = now.t - start.t
     d = {k: getattr(now, k) - getattr(start, k) for k in COUNTERS + ("codes", "latency_sum", "latency_n",
                                                                       "decode_sum")}
@@ -121,7 +121,7 @@ def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, back
     problems = []
     if backend == "numpy" and requested != "numpy":
         problems.append("fell back to the NumPy backend (OpenCL unavailable)")
-    if since_frame is not None and frame_timeout > 0 and since_frame > frame_timeout:
+    if wanted and since_frame is not None and frame_timeout > 0 and since_frame > frame_timeout:
         problems.append(f"no frame on {input_topic} for {since_frame:.0f} s")
     if d["received"] >= MIN_FRAMES and d["dropped"] > MOST * d["received"]:
         problems.append(f"dropping most frames ({d['dropped']} of {d['received']} in {dt:.0f} s): "

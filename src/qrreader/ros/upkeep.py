@@ -11,7 +11,7 @@ import qrreader
 from qrreader import pose
 
 from . import diagnostics
-from .params import DETECTOR
+from .params import DETECTOR, RECONFIGURE
 
 _reconfigure_servers: dict = {}   # node name -> dynamic_reconfigure Server of this process
 TYPE_CHECK_S = 2.0                # how often the master is asked for the image topic's type
@@ -110,6 +110,10 @@ class Upkeep:
             old.set_service.shutdown("replaced")
             old.descr_topic.unregister()
             old.update_topic.unregister()
+        # the server starts from the parameter server's values: give it the node's own (a node object made
+        # with parameters in code, test_node_health.py test_max_rate...)
+        for p in RECONFIGURE:
+            rospy.set_param("~" + p.name, self.params[p.name])
         self.reconfigure = Server(QRReaderConfig, self._on_reconfigure)
         _reconfigure_servers[rospy.get_name()] = self.reconfigure
 
