@@ -84,7 +84,23 @@ def main(argv=None) -> int:
     ap.add_argument("-C", type=int, default=10, help="threshold offset in grey levels (default 10)")
     ap.add_argument("--json", action="store_true", help="one JSON line per image (per frame for videos)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--camera-info", type=Path, metavar="FILE.yaml",
+                    help="ROS camera_info YAML (camera_calibration's format): print each code's pose")
+    ap.add_argument("--code-size", type=float, metavar="METRES",
+                    help="side of the codes (outer corners, without the quiet zone), for --camera-info")
+    ap.add_argument("--rectified", action="store_true",
+                    help="the images are rectified: use the YAML's projection matrix, no distortion")
     args = ap.parse_args(argv)
+    camera = None
+    if args.camera_info is not None or args.code_size is not None:
+        from .pose import CameraModel
+        if args.camera_info is None or not (args.code_size or 0) > 0:
+            ap.error("poses need both --camera-info FILE.yaml and --code-size METRES (> 0)")
+        try:
+            camera = CameraModel.from_yaml(args.camera_info, rectified=args.rectified)
+        except ValueError as exc:
+            print(f"qrreader: {exc}", file=sys.stderr)
+            return 2
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)  # silent: we report unreadable files ourselves
@@ -109,7 +125,8 @@ def main(argv=None) -> int:
                 t = time.perf_counter()
                 codes = reader.decode(img)
                 ms = 1e3 * (time.perf_counter() - t)
-                _print(path, index, codes, ms, args.json)
+                poses = _poses(codes, img, camera, args.code_size, path) if camera is not None else None
+                _print(path, index, codes, ms, args.json, poses)
         except (OSError, QRReaderError) as exc:
             failed += 1
             msg = f"qrreader: {path}: {exc}"
@@ -121,20 +138,41 @@ def main(argv=None) -> int:
     return 1 if failed else 0
 
 
-def _print(path, index, codes, ms, as_json):
+def _poses(codes, img, camera, side, path):
+    """Per code its pose (qrreader.pose) or None; none at all for an image of another size than the
+    camera_info's (said once per file)."""
+    from .pose import code_pose
+    if not camera.fits(img.shape[1], img.shape[0]):
+        print(f"qrreader: {path}: {img.shape[1]}x{img.shape[0]} but the camera_info is for "
+              f"{camera.width}x{camera.height}: no poses", file=sys.stderr)
+        return [None] * len(codes)
+    return [code_pose(c, side, camera, img) for c in codes]
+
+
+def _print(path, index, codes, ms, as_json, poses=None):
     if as_json:
         rec = {"file": str(path)}
         if index is not None:
             rec["frame"] = index
         rec["codes"] = [c.to_dict() for c in codes]
+        if poses is not None:
+            from .pose import pose_dict
+            for d, p in zip(rec["codes"], poses):
+                d["pose"] = pose_dict(p) if p is not None else None
         rec["ms"] = round(ms, 2)
         print(json.dumps(rec, ensure_ascii=False), flush=True)
         return
     where = f"{path}" if index is None else f"{path}#{index}"
-    for c in codes:
+    for i, c in enumerate(codes):
         pts = " ".join(f"{x:.1f},{y:.1f}" for x, y in c.corners)
         flags = "".join([" inverted" if c.inverted else "", " mirrored" if c.mirrored else ""])
-        print(f"{where}: {c.text!r} [{pts}]{flags}", flush=True)
+        pose = ""
+        if poses is not None:
+            p = poses[i]
+            pose = " pose: no fit" if p is None else (
+                " pose: xyz " + ",".join(f"{v:.4f}" for v in p.tvec) + " m, quaternion xyzw "
+                + ",".join(f"{v:.4f}" for v in p.quaternion))
+        print(f"{where}: {c.text!r} [{pts}]{flags}{pose}", flush=True)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .pose_edges import refine_corners, undistort
+
 # Corner uncertainty (px, one sigma) for the covariance, when the fit itself leaves less.
 MIN_PIXEL_SIGMA = 0.5
 
@@ -48,9 +50,56 @@ class CameraModel:
             raise ValueError("camera_info is not calibrated (focal lengths are zero)")
         return cls(K=K, D=D, width=int(info.width), height=int(info.height), frame_id=info.header.frame_id)
 
+    @classmethod
+    def from_yaml(cls, path, rectified: bool = False) -> "CameraModel":
+        """A ROS camera_info YAML (camera_calibration's format: image_width, image_height, camera_matrix,
+        distortion_model, distortion_coefficients, projection_matrix, each matrix {rows, cols, data}).
+        Raises ValueError for a file that is not one, or an uncalibrated camera."""
+        try:
+            import yaml
+        except ImportError as exc:  # Debian's python3-yaml, or PyYAML from PyPI
+            raise ValueError("reading a camera_info YAML needs PyYAML (pip install pyyaml)") from exc
+        try:
+            with open(path) as f:
+                doc = yaml.safe_load(f)
+        except (OSError, yaml.YAMLError) as exc:
+            raise ValueError(f"{path}: cannot read it as YAML: {exc}") from exc
+
+        def matrix(key, size, required=True):
+            """The data of a {rows, cols, data} entry; size None: any length (distortion)."""
+            m = doc.get(key) if isinstance(doc, dict) else None
+            data = m.get("data") if isinstance(m, dict) else None
+            if data is None and not required:
+                return []
+            try:
+                values = [float(v) for v in data]
+            except (TypeError, ValueError):
+                values = None
+            if values is None or (size is not None and len(values) != size):
+                raise ValueError(f"{path}: not a camera_info YAML ({key}: data must hold "
+                                 f"{size or 'the'} numbers)")
+            return values
+
+        K = matrix("camera_matrix", 9)
+        info = _Info(width=int(doc.get("image_width", 0) or 0), height=int(doc.get("image_height", 0) or 0),
+                     K=K, D=matrix("distortion_coefficients", None, required=False),
+                     P=matrix("projection_matrix", 12, required=rectified) or [*K[:3], 0, *K[3:6], 0, *K[6:], 0],
+                     distortion_model=str(doc.get("distortion_model", "plumb_bob")),
+                     frame_id=str(doc.get("camera_name", "")))
+        return cls.from_camera_info(info, rectified=rectified)
+
     def fits(self, width: int, height: int) -> bool:
         """The calibration was made for this image size (0 in the camera_info: unknown, accepted)."""
         return (self.width in (0, width)) and (self.height in (0, height))
+
+
+class _Info:
+    """The fields of a sensor_msgs/CameraInfo that from_camera_info reads (for a YAML file)."""
+
+    def __init__(self, width, height, K, D, P, distortion_model, frame_id):
+        self.width, self.height, self.K, self.D, self.P = width, height, K, D, P
+        self.distortion_model = distortion_model
+        self.header = type("Header", (), {"frame_id": frame_id})()
 
 
 @dataclass
@@ -102,134 +151,20 @@ def solve(corners_edge, side: float, camera: CameraModel, grey: np.ndarray | Non
     return Pose(rvec=rvec, tvec=tvec, quaternion=rotation_to_quaternion(R), covariance=cov, reprojection_px=err)
 
 
-def undistort(points: np.ndarray, camera: CameraModel) -> np.ndarray:
-    """Pixel-centre image points -> the ideal pinhole image of the same camera (K, no distortion)."""
-    points = np.asarray(points, np.float64).reshape(-1, 1, 2)
-    if not np.any(camera.D):
-        return points.reshape(-1, 2).copy()
-    return cv2.undistortPoints(points, camera.K, camera.D, P=camera.K).reshape(-1, 2)
+def code_pose(code, side: float, camera: CameraModel, image: np.ndarray | None = None) -> Pose | None:
+    """The pose of a qrreader.QRCode of `side` metres, its corners refined on `image` (the frame it was read
+    in) when given; the node (ros/posing.py) and the CLI (--camera-info) use this."""
+    modules = 17 + 4 * code.version if code.version else 0
+    return solve(code.corners, side, camera, grey=image, modules=modules, inverted=code.inverted,
+                 max_reprojection_px=max(3.0, 0.5 * code.module_size))
 
 
-# Where the code's outer boundary is a straight finder-pattern edge, in modules along each side:
-# (side, positions along it). Sides: top (y = 0), right (x = n), bottom (y = n), left (x = 0).
-_RUN = np.arange(0.75, 6.3, 0.5)
-
-
-def _edge_samples(n: int):
-    top = np.concatenate([_RUN, n - _RUN])
-    return {
-        "top": (np.stack([top, np.zeros_like(top)], 1), np.array([0.0, -1.0])),
-        "left": (np.stack([np.zeros_like(top), top], 1), np.array([-1.0, 0.0])),
-        "right": (np.stack([np.full_like(_RUN, n), _RUN], 1), np.array([1.0, 0.0])),
-        "bottom": (np.stack([_RUN, np.full_like(_RUN, n)], 1), np.array([0.0, 1.0])),
-    }
-
-
-def refine_corners(grey: np.ndarray, corners: np.ndarray, n: int, inverted: bool, camera: CameraModel,
-                   iterations: int = 2) -> np.ndarray | None:
-    """The four outer corners from straight lines fitted to the code's outer edges where finder patterns
-    make them (top and left sides along both of their finders, right side along the top-right finder,
-    bottom side along the bottom-left one), each corner where its two sides meet: exact under
-    perspective, and the fourth corner no longer depends on the data modules.
-
-    corners: (4, 2) pixel-centre coordinates, TL, TR, BR, BL. Returns the corners in the undistorted
-    (pinhole K) image, or None when the edges cannot be found (then use the reader's corners)."""
-    if grey.ndim == 3:
-        grey = cv2.cvtColor(grey, cv2.COLOR_BGR2GRAY if grey.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
-    current = np.asarray(corners, np.float64).reshape(4, 2)
-    # the code and a margin, as float (sub-grey-level interpolation)
-    margin = 2.0 * np.linalg.norm(current[1] - current[0]) / n + 2
-    x0, y0 = np.maximum(np.floor(current.min(axis=0) - margin), 0).astype(int)
-    x1, y1 = np.ceil(current.max(axis=0) + margin).astype(int) + 1
-    crop = grey[y0:y1, x0:x1].astype(np.float32)
-    if crop.size == 0:
-        return None
-    square = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float64)
-    t = np.linspace(-0.8, 0.8, 33)                       # across the edge, modules (outward positive)
-    result = None
-    for _ in range(iterations):
-        H = cv2.getPerspectiveTransform(square.astype(np.float32), current.astype(np.float32))
-        lines = {}
-        for name, (pts, normal) in _edge_samples(n).items():
-            probe = pts[:, None, :] + t[None, :, None] * normal           # (P, T, 2) module coords
-            img = cv2.perspectiveTransform(probe.reshape(-1, 1, 2), H).reshape(len(pts), len(t), 2)
-            prof = cv2.remap(crop, (img[..., 0] - x0).astype(np.float32), (img[..., 1] - y0).astype(np.float32),
-                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            if inverted:
-                prof = -prof
-            x = _crossings(prof, t)
-            ok = np.isfinite(x)
-            # back into the image along the sampled (straight) probe
-            f = ((x[ok] - t[0]) / (t[-1] - t[0]))[:, None]
-            edge_pts = img[ok, 0] + (img[ok, -1] - img[ok, 0]) * f
-            if len(edge_pts) < 6:
-                return result
-            line = _fit_line(undistort(edge_pts, camera))
-            if line is None:
-                return result
-            lines[name] = line
-        out = np.array([_intersect(lines["top"], lines["left"]), _intersect(lines["top"], lines["right"]),
-                        _intersect(lines["bottom"], lines["right"]), _intersect(lines["bottom"], lines["left"])])
-        if not np.all(np.isfinite(out)):
-            return result
-        start = undistort(corners, camera)
-        module = np.linalg.norm(start[1] - start[0]) / n
-        if np.linalg.norm(out - start, axis=1).max() > 1.5 * module:
-            return result                                # not these edges: keep the reader's corners
-        result = out
-        current = _distort(out, camera) if np.any(camera.D) else out
-    return result
-
-
-def _crossings(profiles: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Per profile (rows), the sub-sample position in t where it rises through the middle of its dark
-    (t < 0) and light (t > 0) levels, the crossing nearest to t = 0; NaN where there is no clear
-    dark-to-light step (less than 20 grey levels) or no rising crossing."""
-    mid = profiles.shape[1] // 2
-    dark = np.median(profiles[:, mid // 2:mid], axis=1)
-    light = np.median(profiles[:, mid + 1:mid + 1 + mid // 2], axis=1)
-    level = 0.5 * (dark + light)[:, None]
-    a, b = profiles[:, :-1], profiles[:, 1:]
-    rising = (a < level) & (b >= level)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = t[:-1] + (level - a) / (b - a) * (t[1:] - t[:-1])
-    x = np.where(rising, x, np.inf)
-    best = x[np.arange(len(x)), np.argmin(np.abs(x), axis=1)]
-    best[~np.isfinite(best) | (light - dark < 20)] = np.nan
-    return best
-
-
-def _fit_line(points: np.ndarray):
-    """Total-least-squares line (point, unit direction), one pass of outlier rejection."""
-    for _ in range(2):
-        if len(points) < 4:
-            return None
-        c = points.mean(axis=0)
-        _, _, vt = np.linalg.svd(points - c)
-        d, nrm = vt[0], vt[1]
-        r = np.abs((points - c) @ nrm)
-        keep = r <= max(3.0 * np.median(r) * 1.4826, 0.3)
-        if keep.all():
-            break
-        points = points[keep]
-    return c, d
-
-
-def _intersect(a, b) -> np.ndarray:
-    (p, d), (q, e) = a, b
-    A = np.array([d, -e]).T
-    if abs(np.linalg.det(A)) < 1e-6:
-        return np.array([np.nan, np.nan])
-    s = np.linalg.solve(A, q - p)[0]
-    return p + s * d
-
-
-def _distort(points: np.ndarray, camera: CameraModel) -> np.ndarray:
-    """Undistorted pinhole pixels -> raw image pixels (inverse of undistort)."""
-    pts = np.asarray(points, np.float64).reshape(-1, 2)
-    rays = np.c_[(pts - camera.K[:2, 2]) / np.diag(camera.K)[:2], np.ones(len(pts))]
-    img, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), camera.K, camera.D)
-    return img.reshape(-1, 2)
+def pose_dict(p: Pose) -> dict:
+    """JSON-friendly: position (m) and orientation (x, y, z, w) of the code frame in the camera frame."""
+    return {"position": [round(float(v), 6) for v in p.tvec],
+            "orientation_xyzw": [round(float(v), 6) for v in p.quaternion],
+            "reprojection_px": round(float(p.reprojection_px), 3),
+            "sigma_position_m": [round(float(np.sqrt(max(p.covariance[i, i], 0.0))), 6) for i in range(3)]}
 
 
 def _covariance(obj, R, t, camera, sigma_px, eps=1e-6) -> np.ndarray:

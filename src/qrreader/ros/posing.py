@@ -39,9 +39,7 @@ def fill_poses(node, codes, out, image, header):
         side = node.sizes(code.text)
         if side <= 0:
             continue
-        modules = 17 + 4 * code.version if code.version else 0
-        found = pose.solve(code.corners, side, camera, grey=grey, modules=modules, inverted=code.inverted,
-                           max_reprojection_px=max(3.0, 0.5 * code.module_size))
+        found = pose.code_pose(code, side, camera, grey)
         if found is None:
             continue
         poses[i] = (found, side)

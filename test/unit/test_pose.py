@@ -1,0 +1,266 @@
+"""qrreader.pose (moved from the node, issue 13): camera model, code sizes, TF names, solvePnP on exact
+corners, the corner refinement, camera_info YAML files and the CLI's --camera-info poses."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import segno
+
+from qrreader import pose
+
+def test_code_sizes_first_full_match_else_default():
+    sizes = pose.CodeSizes(0.1, {"dock_.*": 0.2, "shelf-[0-9]+": 0.05, ".*": 0.3})
+    assert sizes("dock_7") == 0.2 and sizes("shelf-12") == 0.05
+    assert sizes("shelf-12b") == 0.3                       # fullmatch: the catch-all, not shelf
+    assert pose.CodeSizes(0.0, {}).any is False and pose.CodeSizes(0.0, {"x": 0.1}).any
+    with pytest.raises(ValueError):
+        pose.CodeSizes(0.1, {"(": 0.2})
+
+
+def test_frame_names():
+    assert pose.frame_names(["dock 7", "dock 7", "", "a/b"]) == ["qr_dock_7", "qr_dock_7_1", "qr_2", "qr_a_b"]
+    assert pose.frame_names(["x", "y"], prefix="code", naming="index") == ["code0", "code1"]
+    assert len(pose.frame_names(["z" * 500])[0]) == 3 + 64
+
+
+def _info(K, D, P):
+    """The fields of a sensor_msgs/CameraInfo that CameraModel reads (no ROS in the core's tests)."""
+    return pose._Info(width=640, height=480, K=list(K.ravel()), D=list(D), P=list(P.ravel()),
+                      distortion_model="plumb_bob", frame_id="")
+
+
+def test_camera_model_raw_vs_rectified():
+    K = np.array([[500.0, 0, 320], [0, 501.0, 240], [0, 0, 1]])
+    P = np.array([[480.0, 0, 318, 0], [0, 480.0, 242, 0], [0, 0, 1, 0]])
+    D = [-0.2, 0.05, 0, 0, 0]
+    raw = pose.CameraModel.from_camera_info(_info(K, D, P))
+    assert np.allclose(raw.K, K) and np.allclose(raw.D, D)
+    rect = pose.CameraModel.from_camera_info(_info(K, D, P), rectified=True)
+    assert np.allclose(rect.K, P[:, :3]) and not np.any(rect.D)
+    with pytest.raises(ValueError):
+        pose.CameraModel.from_camera_info(_info(np.zeros((3, 3)), D, P))   # uncalibrated
+    assert raw.fits(640, 480) and not raw.fits(1280, 960)
+
+
+@pytest.mark.parametrize("D", [np.zeros(5), np.array([-0.25, 0.08, 0.001, -0.0005, 0.0])])
+def test_solve_on_exact_corners(D):
+    """Exact projected corners (pixel-edge coordinates, as the reader gives them): the pose comes back to
+    1e-6, the quaternion is the rotation, and the covariance grows with distance."""
+    K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+    cam = pose.CameraModel(K=K, D=D, width=640, height=480)
+    R0, _ = cv2.Rodrigues(np.array([np.pi, 0, 0]))
+    R1, _ = cv2.Rodrigues(np.radians([20.0, -30.0, 15.0]))
+    rvec, _ = cv2.Rodrigues(R1 @ R0)
+    sds = []
+    for z in (0.5, 1.5):
+        tvec = np.array([0.05, -0.02, z])
+        img, _ = cv2.projectPoints(pose.object_points(0.2), rvec, tvec, K, D)
+        p = pose.solve(img.reshape(4, 2) + 0.5, 0.2, cam)
+        assert p is not None and np.allclose(p.tvec, tvec, atol=1e-6)
+        assert np.allclose(pose.quaternion_to_rotation(p.quaternion), R1 @ R0, atol=1e-6)
+        sds.append(np.sqrt(p.covariance[2, 2]))
+    assert 0 < sds[0] < sds[1]
+
+
+def test_quaternion_round_trip():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        R, _ = cv2.Rodrigues(rng.normal(size=3) * 2)
+        q = pose.rotation_to_quaternion(R)
+        assert q[3] >= 0 and np.isclose(np.linalg.norm(q), 1)
+        assert np.allclose(pose.quaternion_to_rotation(q), R, atol=1e-9)
+
+
+@pytest.mark.parametrize("inverted", [False, True])
+def test_refine_corners_recovers_the_outer_corners(inverted):
+    """A code warped into a frame (corners known), given corners 2 px off: the edge fit finds the true
+    corners to a fraction of a pixel, for dark-on-light and light-on-dark codes."""
+    import segno
+
+    m = np.array([list(r) for r in segno.make("refine", error="m", micro=False).matrix], np.uint8)
+    n, q, s = m.shape[0], 4, 8
+    code = np.kron(np.pad(1 - m, q, constant_values=1), np.ones((s, s), np.uint8)) * 255
+    if inverted:
+        code = 255 - code
+    truth = np.array([[210.3, 130.8], [418.6, 150.2], [401.1, 352.7], [195.4, 331.9]])
+    a, b = q * s - 0.5, (q + n) * s - 0.5
+    M = cv2.getPerspectiveTransform(np.float32([[a, a], [b, a], [b, b], [a, b]]), truth.astype(np.float32))
+    frame = cv2.warpPerspective(code, M, (640, 480), flags=cv2.INTER_LINEAR, borderValue=0 if inverted else 255)
+    cam = pose.CameraModel(K=np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]]), D=np.zeros(5),
+                           width=640, height=480)
+    off = truth + np.array([[1.5, -1.0], [-2.0, 1.0], [2.0, 2.0], [-1.0, -2.0]])
+    refined = pose.refine_corners(frame, off, n, inverted, cam)
+    assert refined is not None
+    assert np.abs(refined - truth).max() < 0.3, (refined - truth).round(2)
+
+
+# ---- the refinement on rendered codes (issue 16 item 5) ------------------------------------------------
+W, H = 800, 600
+K = np.array([[700.0, 0.0, 399.7], [0.0, 702.0, 300.2], [0.0, 0.0, 1.0]])
+
+
+def facing(rx, ry, rz=0.0):
+    """Rodrigues vector of a code facing the camera, then turned by rx, ry, rz degrees (camera axes)."""
+    R0, _ = cv2.Rodrigues(np.array([np.pi, 0.0, 0.0]))
+    R1, _ = cv2.Rodrigues(np.radians([rx, ry, rz]))
+    rv, _ = cv2.Rodrigues(R1 @ R0)
+    return rv.ravel()
+
+
+def render_at_pose(text, side, rvec, tvec, scale=8):
+    """A grey WxH frame showing a segno code of `side` metres at pose (rvec, tvec) through K (no distortion),
+    and its outer corners in pixel-centre coordinates: test/ros/test_extras.py render()'s construction."""
+    m = np.array([list(r) for r in segno.make(text, error="m", micro=False).matrix], np.uint8)
+    n, q = m.shape[0], 4
+    code = np.kron(np.pad(1 - m, q, constant_values=1), np.ones((scale, scale), np.uint8)) * 255
+    ideal, _ = cv2.projectPoints(pose.object_points(side), rvec, tvec, K, np.zeros(5))
+    a, b = q * scale - 0.5, (q + n) * scale - 0.5
+    M = cv2.getPerspectiveTransform(np.float32([[a, a], [b, a], [b, b], [a, b]]),
+                                    ideal.reshape(4, 2).astype(np.float32))
+    frame = cv2.warpPerspective(code, M, (W, H), flags=cv2.INTER_LINEAR, borderValue=190)
+    return frame, ideal.reshape(4, 2), n
+
+
+# about 100 px codes (0.1 m at 0.7 m), tilted up to 45 degrees, turned; the case the issue measured first
+TILTED = {
+    "45 about x": ("tilt x 45", facing(45, 0, 0), [0.02, -0.01, 0.7]),
+    "45 about y": ("tilt y 45", facing(0, 45, 0), [-0.03, 0.02, 0.7]),
+    "30 x, 30 y, turned 20": ("tilt xy", facing(30, 30, 20), [0.0, 0.0, 0.68]),
+    "40 x, -25 y, turned 150": ("turned 150", facing(40, -25, 150), [0.04, 0.03, 0.72]),
+    "-35 x, 35 y, turned -70": ("turned -70", facing(-35, 35, -70), [-0.02, -0.04, 0.7]),
+}
+
+
+@pytest.mark.parametrize("case", list(TILTED))
+def test_refined_corners_and_orientation_of_tilted_100px_codes(numpy_reader, case):
+    """Every corner within 0.5 px of the truth, the fourth one too (it has no finder pattern: measured
+    on the right and bottom borders), and the orientation within 0.5 degrees."""
+    text, rvec, tvec = TILTED[case]
+    frame, truth, n = render_at_pose(text, 0.1, rvec, np.array(tvec))
+    side_px = max(np.linalg.norm(truth - np.roll(truth, 1, axis=0), axis=1))
+    assert 80 < side_px < 125
+    codes = numpy_reader.decode(frame)
+    assert [c.text for c in codes] == [text]
+    code = codes[0]
+    cam = pose.CameraModel(K=K, D=np.zeros(5), width=W, height=H)
+    refined = pose.refine_corners(frame, np.asarray(code.corners) - 0.5, n, code.inverted, cam)
+    assert refined is not None
+    err = np.linalg.norm(refined - truth, axis=1)
+    found = pose.code_pose(code, 0.1, cam, frame)
+    R_true, _ = cv2.Rodrigues(rvec)
+    R = pose.quaternion_to_rotation(found.quaternion)
+    rot = np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1)))
+    print(f"\n{case}: corner errors {err.round(2).tolist()} px (reader's fourth: "
+          f"{np.linalg.norm(np.asarray(code.corners[2]) - 0.5 - truth[2]):.2f}), rotation {rot:.2f} deg")
+    assert err.max() < 0.5, err.round(2)
+    assert rot < 0.5
+
+
+def test_refinement_over_random_tilts_up_to_45_degrees(numpy_reader):
+    """24 seeded poses, ~100 px codes tilted 0-45 degrees in any direction and turned: every refined
+    corner within 0.5 px; the orientation within 0.5 degrees from 10 degrees of tilt on. Nearer to
+    frontal a 100 px code's tilt is ill-conditioned (solvePnP IPPE's two-fold ambiguity: 0.1 px of corner
+    error turns it by about a degree), so there only the corners are held to 0.5 px."""
+    rng = np.random.default_rng(5)
+    cam = pose.CameraModel(K=K, D=np.zeros(5), width=W, height=H)
+    worst_corner, worst_rot = 0.0, 0.0
+    for i in range(24):
+        tilt, az = rng.uniform(0, 45), rng.uniform(0, 2 * np.pi)
+        rvec = facing(tilt * np.cos(az), tilt * np.sin(az), rng.uniform(-180, 180))
+        tvec = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.04, 0.04), rng.uniform(0.6, 0.75)])
+        frame, truth, n = render_at_pose(f"sweep {i}", 0.1, rvec, tvec)
+        codes = numpy_reader.decode(frame)
+        assert [c.text for c in codes] == [f"sweep {i}"]
+        code = codes[0]
+        refined = pose.refine_corners(frame, np.asarray(code.corners) - 0.5, n, code.inverted, cam)
+        corner = np.linalg.norm(refined - truth, axis=1).max()
+        assert corner < 0.5, (i, tilt, corner)
+        worst_corner = max(worst_corner, corner)
+        if tilt >= 10:
+            R_true, _ = cv2.Rodrigues(rvec)
+            R = pose.quaternion_to_rotation(pose.code_pose(code, 0.1, cam, frame).quaternion)
+            rot = np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1)))
+            assert rot < 0.5, (i, tilt, rot)
+            worst_rot = max(worst_rot, rot)
+    print(f"\nworst corner {worst_corner:.2f} px, worst orientation (tilt >= 10 deg) {worst_rot:.2f} deg")
+
+
+# ---- camera_info YAML and the command line ---------------------------------------------------------------
+CAMERA_YAML = """image_width: 800
+image_height: 600
+camera_name: test_cam
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [700.0, 0.0, 399.7, 0.0, 702.0, 300.2, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [0.0, 0.0, 0.0, 0.0, 0.0]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [690.0, 0.0, 401.0, 0.0, 0.0, 690.0, 299.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+"""
+
+
+def test_camera_info_yaml(tmp_path):
+    f = tmp_path / "cam.yaml"
+    f.write_text(CAMERA_YAML)
+    raw = pose.CameraModel.from_yaml(f)
+    assert np.allclose(raw.K, K) and (raw.width, raw.height) == (W, H) and raw.frame_id == "test_cam"
+    rect = pose.CameraModel.from_yaml(f, rectified=True)
+    assert rect.K[0, 0] == 690.0 and not np.any(rect.D)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("camera_matrix: {rows: 3, cols: 3, data: [1, 2]}\n")
+    with pytest.raises(ValueError, match="camera_matrix: data must hold 9 numbers"):
+        pose.CameraModel.from_yaml(bad)
+    with pytest.raises(ValueError, match="cannot read it as YAML"):
+        pose.CameraModel.from_yaml(tmp_path / "missing.yaml")
+
+
+def _cli(*args):
+    exe = Path(sys.executable).parent / "qrreader"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "qrreader.cli"]
+    return subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True, timeout=300)
+
+
+def test_cli_prints_each_codes_pose(tmp_path):
+    (tmp_path / "cam.yaml").write_text(CAMERA_YAML)
+    rvec, tvec = facing(25, -20, 30), np.array([0.02, -0.01, 0.7])
+    frame, _, _ = render_at_pose("cli pose", 0.1, rvec, tvec)
+    cv2.imwrite(str(tmp_path / "code.png"), frame)
+    out = _cli("--json", "--backend", "numpy", "--camera-info", tmp_path / "cam.yaml", "--code-size", 0.1,
+               tmp_path / "code.png")
+    assert out.returncode == 0, out.stderr
+    code = json.loads(out.stdout)["codes"][0]
+    assert code["text"] == "cli pose"
+    p = code["pose"]
+    assert np.linalg.norm(np.array(p["position"]) - tvec) / np.linalg.norm(tvec) < 0.01
+    R = pose.quaternion_to_rotation(p["orientation_xyzw"])
+    R_true, _ = cv2.Rodrigues(rvec)
+    assert np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1))) < 1.0
+    text = _cli("--backend", "numpy", "--camera-info", tmp_path / "cam.yaml", "--code-size", 0.1,
+                tmp_path / "code.png")
+    assert "'cli pose'" in text.stdout and " pose: xyz 0.02" in text.stdout
+    plain = _cli("--json", "--backend", "numpy", tmp_path / "code.png")
+    assert "pose" not in json.loads(plain.stdout)["codes"][0]         # no camera_info: no pose field
+
+
+def test_cli_pose_arguments_are_checked(tmp_path):
+    only_size = _cli("--code-size", 0.1, tmp_path / "x.png")
+    assert only_size.returncode == 2 and "need both --camera-info FILE.yaml and --code-size" in only_size.stderr
+    (tmp_path / "bad.yaml").write_text("not: a camera\n")
+    bad = _cli("--camera-info", tmp_path / "bad.yaml", "--code-size", 0.1, tmp_path / "x.png")
+    assert bad.returncode == 2 and "not a camera_info YAML" in bad.stderr
