@@ -4,6 +4,7 @@ distinct TF frames of two nodes, ~image_transport, diagnostics for a silent came
 from __future__ import annotations
 
 import subprocess
+import threading
 import time
 import types
 
@@ -107,8 +108,21 @@ def test_silent_camera_warns_and_a_wrong_image_type_is_an_error(ros_node, tmp_pa
         node.wait(arrays.connected, 20, "qr_codes not connected")
         st = latest_status(diags, node, lambda s: s.level == 1)
         assert "no frame on /health/image for" in st.message, st.message
-        node.image_pub.publish(image_msg(render("alive", 0.1, facing(5, 5), np.array([0, 0, 0.5]), D=np.zeros(5))))
-        st = latest_status(diags, node, lambda s: s.level == 0)
+        frame = render("alive", 0.1, facing(5, 5), np.array([0, 0, 0.5]), D=np.zeros(5))
+        stop = threading.Event()
+
+        def camera():                                                 # a live camera at 5 Hz
+            while not stop.is_set():
+                node.image_pub.publish(image_msg(frame))
+                stop.wait(0.2)
+
+        live = threading.Thread(target=camera)
+        live.start()
+        try:
+            st = latest_status(diags, node, lambda s: s.level == 0)
+        finally:
+            stop.set()
+            live.join()
         assert st.message.startswith("reading"), st.message
         node.image_pub.unregister()                                   # now a camera of the wrong type
         wrong = rospy.Publisher(f"{node.ns}/image", CompressedImage, queue_size=1)

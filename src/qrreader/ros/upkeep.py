@@ -34,10 +34,9 @@ class Upkeep:
         if delta["received"] or delta["skipped"]:
             ms = 1000.0 * self._decode_s / max(delta["processed"], 1)
             rospy.loginfo("qrreader: last %.0f s: %d frames received, %d processed (%.1f ms each), "
-                          "%d dropped (newer frame arrived), %d skipped (max_rate), %d skipped (unreadable), "
-                          "%d ignored (no subscribers)", self._stats_period, delta["received"],
-                          delta["processed"], ms, delta["dropped"], delta["limited"], delta["skipped"],
-                          delta["idle"])
+                          "%d dropped (newer frame arrived), %d skipped (unreadable), %d ignored (no subscribers), "
+                          "%d over max_rate", self._stats_period, delta["received"], delta["processed"], ms,
+                          delta["dropped"], delta["skipped"], delta["idle"], delta["limited"])
         self._last_counts = now
         self._decode_s = 0.0
 
