@@ -122,7 +122,11 @@ def restarted(tmp_path_factory):
         after_a = wait_answers(a, t_restart + 1, 8, 20, text="from cameraA")
         after_b = wait_answers(b, 0, 1, 15, text="from cameraB")
         nodes = subprocess.run(["rosnode", "list"], env=master.env, capture_output=True, text=True, timeout=30).stdout
-        yield dict(node=node, after_a=after_a, after_b=after_b, nodes=nodes)
+        try:
+            backend = rosgraph.Master("/restart_test", master_uri=master.uri).getParam("/qr_restart/backend")
+        except rosgraph.MasterError:
+            backend = None
+        yield dict(node=node, after_a=after_a, after_b=after_b, nodes=nodes, backend_param=backend)
     finally:
         for p in (a, b):
             if p is not None:
@@ -144,6 +148,7 @@ def test_a_camera_started_after_a_master_restart_is_read(restarted):
     finds it, and B's subscriber gets the codes."""
     assert "/qr_restart" in restarted["nodes"].split()
     assert ["from cameraB"] in [r["texts"] for r in restarted["after_b"]]
+    assert restarted["backend_param"] == "auto"          # its parameters are set again on the new master
 
 
 def test_no_thread_dies_while_the_master_is_away(restarted):
