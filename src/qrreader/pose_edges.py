@@ -22,11 +22,12 @@ def undistort(points: np.ndarray, camera: "CameraModel") -> np.ndarray:
 # _crossings drops it), so the right and bottom sides, which meet at the fourth corner, are measured along
 # their whole length rather than extrapolated from one finder (test_pose.py test_refined_corners...).
 _RUN = np.arange(0.75, 6.3, 0.5)
+_IN_MODULE = np.array([0.25, 0.5, 0.75])
 
 
 def _edge_samples(n: int):
-    between = np.arange(7, n - 7) + 0.5           # between the two finders of the top and left sides
-    beyond = np.arange(7, n) + 0.5                # the right and bottom sides past their one finder
+    between = (np.arange(7, n - 7)[:, None] + _IN_MODULE).ravel()    # between the top / left side's finders
+    beyond = (np.arange(7, n)[:, None] + _IN_MODULE).ravel()         # the right / bottom side past its finder
     near = np.concatenate([_RUN, n - _RUN, between])
     far = np.concatenate([_RUN, beyond])
     return {

@@ -113,9 +113,10 @@ def facing(rx, ry, rz=0.0):
     return rv.ravel()
 
 
-def render_at_pose(text, side, rvec, tvec, scale=8):
-    """A grey WxH frame showing a segno code of `side` metres at pose (rvec, tvec) through K (no distortion),
-    and its outer corners in pixel-centre coordinates: test/ros/test_extras.py render()'s construction."""
+def render_at_pose(text, side, rvec, tvec, scale=8, D=None):
+    """A grey WxH frame showing a segno code of `side` metres at pose (rvec, tvec) through K and the lens
+    distortion D (none by default), and its outer corners in the undistorted image, pixel-centre
+    coordinates: test/ros/test_extras.py render()'s construction."""
     m = np.array([list(r) for r in segno.make(text, error="m", micro=False).matrix], np.uint8)
     n, q = m.shape[0], 4
     code = np.kron(np.pad(1 - m, q, constant_values=1), np.ones((scale, scale), np.uint8)) * 255
@@ -124,6 +125,11 @@ def render_at_pose(text, side, rvec, tvec, scale=8):
     M = cv2.getPerspectiveTransform(np.float32([[a, a], [b, a], [b, b], [a, b]]),
                                     ideal.reshape(4, 2).astype(np.float32))
     frame = cv2.warpPerspective(code, M, (W, H), flags=cv2.INTER_LINEAR, borderValue=190)
+    if D is not None:
+        xs, ys = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
+        und = cv2.undistortPoints(np.stack([xs.ravel(), ys.ravel()], 1).reshape(-1, 1, 2), K, D, P=K)
+        und = und.reshape(H, W, 2)
+        frame = cv2.remap(frame, und[..., 0], und[..., 1], cv2.INTER_LINEAR, borderValue=190)
     return frame, ideal.reshape(4, 2), n
 
 
@@ -162,33 +168,50 @@ def test_refined_corners_and_orientation_of_tilted_100px_codes(numpy_reader, cas
     assert rot < 0.5
 
 
+def _sweep(reader, seed, count, D=None, tilt_from=0.0, off_centre=(0.05, 0.04)):
+    """(tilt, worst corner error px, orientation error deg) of `count` seeded ~100 px poses."""
+    rng = np.random.default_rng(seed)
+    cam = pose.CameraModel(K=K, D=np.zeros(5) if D is None else D, width=W, height=H)
+    out = []
+    for i in range(count):
+        tilt, az = rng.uniform(tilt_from, 45), rng.uniform(0, 2 * np.pi)
+        rvec = facing(tilt * np.cos(az), tilt * np.sin(az), rng.uniform(-180, 180))
+        tvec = np.array([rng.uniform(-off_centre[0], off_centre[0]), rng.uniform(-off_centre[1], off_centre[1]),
+                         rng.uniform(0.6, 0.75)])
+        frame, truth, n = render_at_pose(f"sweep {i}", 0.1, rvec, tvec, D=D)
+        codes = reader.decode(frame)
+        assert [c.text for c in codes] == [f"sweep {i}"]
+        code = codes[0]
+        refined = pose.refine_corners(frame, np.asarray(code.corners) - 0.5, n, code.inverted, cam)
+        R_true, _ = cv2.Rodrigues(rvec)
+        R = pose.quaternion_to_rotation(pose.code_pose(code, 0.1, cam, frame).quaternion)
+        rot = np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1)))
+        out.append((tilt, np.linalg.norm(refined - truth, axis=1).max(), rot))
+    return out
+
+
 def test_refinement_over_random_tilts_up_to_45_degrees(numpy_reader):
     """24 seeded poses, ~100 px codes tilted 0-45 degrees in any direction and turned: every refined
     corner within 0.5 px; the orientation within 0.5 degrees from 10 degrees of tilt on. Nearer to
     frontal a 100 px code's tilt is ill-conditioned (solvePnP IPPE's two-fold ambiguity: 0.1 px of corner
-    error turns it by about a degree), so there only the corners are held to 0.5 px."""
-    rng = np.random.default_rng(5)
-    cam = pose.CameraModel(K=K, D=np.zeros(5), width=W, height=H)
-    worst_corner, worst_rot = 0.0, 0.0
-    for i in range(24):
-        tilt, az = rng.uniform(0, 45), rng.uniform(0, 2 * np.pi)
-        rvec = facing(tilt * np.cos(az), tilt * np.sin(az), rng.uniform(-180, 180))
-        tvec = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.04, 0.04), rng.uniform(0.6, 0.75)])
-        frame, truth, n = render_at_pose(f"sweep {i}", 0.1, rvec, tvec)
-        codes = numpy_reader.decode(frame)
-        assert [c.text for c in codes] == [f"sweep {i}"]
-        code = codes[0]
-        refined = pose.refine_corners(frame, np.asarray(code.corners) - 0.5, n, code.inverted, cam)
-        corner = np.linalg.norm(refined - truth, axis=1).max()
-        assert corner < 0.5, (i, tilt, corner)
-        worst_corner = max(worst_corner, corner)
-        if tilt >= 10:
-            R_true, _ = cv2.Rodrigues(rvec)
-            R = pose.quaternion_to_rotation(pose.code_pose(code, 0.1, cam, frame).quaternion)
-            rot = np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1)))
-            assert rot < 0.5, (i, tilt, rot)
-            worst_rot = max(worst_rot, rot)
-    print(f"\nworst corner {worst_corner:.2f} px, worst orientation (tilt >= 10 deg) {worst_rot:.2f} deg")
+    error turns it by about a degree): there within 1.5 degrees (5 degrees before the four-edge fit)."""
+    got = _sweep(numpy_reader, 5, 24)
+    for tilt, corner, rot in got:
+        assert corner < 0.5, (tilt, corner)
+        assert rot < (0.5 if tilt >= 10 else 1.5), (tilt, rot)
+    print(f"\nworst corner {max(g[1] for g in got):.2f} px, worst orientation {max(g[2] for g in got):.2f} deg")
+
+
+def test_refinement_through_a_wide_angle_lens(numpy_reader):
+    """The same through test_extras.py's wide-angle lens (plumb_bob), codes up to 15 cm off the axis,
+    tilted 10-45 degrees: the edges are fitted in the undistorted image; corners within 0.75 px and the
+    orientation within 1 degree (measured: 0.23 px, 0.41 degrees; the refinement before the four-edge fit,
+    05b88c7, had a corner 1.0 px off and an orientation 1.75 degrees off here)."""
+    got = _sweep(numpy_reader, 11, 12, D=np.array([-0.22, 0.07, 0.0008, -0.0004, 0.0]), tilt_from=10,
+                 off_centre=(0.15, 0.1))
+    for tilt, corner, rot in got:
+        assert corner < 0.75 and rot < 1.0, (tilt, corner, rot)
+    print(f"\nworst corner {max(g[1] for g in got):.2f} px, worst orientation {max(g[2] for g in got):.2f} deg")
 
 
 # ---- camera_info YAML and the command line ---------------------------------------------------------------
