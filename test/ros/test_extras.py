@@ -238,8 +238,7 @@ def test_pose_from_camera_info_and_tf_frame(pose_node, case):
     cov = np.array(code.pose.covariance).reshape(6, 6)
     assert np.all(np.diag(cov) > 0) and np.allclose(cov, cov.T)
     assert np.sqrt(cov[2, 2]) < 0.02              # depth uncertainty: centimetres at most here
-    # scope: the node's name (~tf_frame_scope node); letters, digits, _ kept, others -> _
-    assert code.child_frame_id == "pose/reader/qr_" + text.replace(" ", "_")
+    assert code.child_frame_id == "pose/reader/qr_" + text.replace(" ", "_")   # node-name scope; [A-Za-z0-9_]
 
     # TF: the raw /tf message (parent, child, stamp) and a tf2 listener's lookup at the image stamp
     tf_msg = tf_raw.wait_for(lambda m: any(tr.child_frame_id == code.child_frame_id
