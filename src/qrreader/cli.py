@@ -102,9 +102,25 @@ def main(argv=None) -> int:
                     help="worker processes for several files, each with its own Reader; output in the same order "
                          "as with 1 (default: the number of cores, here %(default)s)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ap.add_argument("--camera-info", type=Path, metavar="FILE.yaml",
+                    help="ROS camera_info YAML (camera_calibration's format): print each code's pose")
+    ap.add_argument("--code-size", type=float, metavar="METRES",
+                    help="side of the codes (outer corners, without the quiet zone), for --camera-info")
+    ap.add_argument("--rectified", action="store_true",
+                    help="the images are rectified: use the YAML's projection matrix, no distortion")
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be at least 1")
+    pose = None
+    if args.camera_info is not None or args.code_size is not None:
+        from .pose import CameraModel
+        if args.camera_info is None or not (args.code_size or 0) > 0:
+            ap.error("poses need both --camera-info FILE.yaml and --code-size METRES (> 0)")
+        try:
+            pose = (CameraModel.from_yaml(args.camera_info, rectified=args.rectified), args.code_size)
+        except ValueError as exc:
+            print(f"qrreader: {exc}", file=sys.stderr)
+            return 2
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)  # silent: we report unreadable files ourselves
@@ -130,18 +146,18 @@ def main(argv=None) -> int:
     with contextlib.ExitStack() as stack:
         if jobs > 1:
             # spawn, not fork: a forked child would share this process's OpenCL context (test_cli.py::test_jobs_*)
-            pool = stack.enter_context(mp.get_context("spawn").Pool(jobs, _worker_init, (reader_kwargs,)))
+            pool = stack.enter_context(mp.get_context("spawn").Pool(jobs, _worker_init, (reader_kwargs, pose)))
             results = pool.imap(_read_file, files)   # ordered: the output of --jobs 1
         else:
-            results = (_read_file(path, reader, lambda index, codes, ms: _print(path, index, codes, ms, args.json))
+            results = (_read_file(path, reader, lambda i, c, ms, p: _print(path, i, c, ms, args.json, p), pose)
                        for path in files)
         for path, (done, error) in zip(files, results):
             if jobs > 1:
                 if isinstance(error, _SetUpError):
                     print(f"qrreader: {error}", file=sys.stderr)
                     return 2
-                for index, codes, ms in done:
-                    _print(path, index, codes, ms, args.json)
+                for index, codes, ms, poses in done:
+                    _print(path, index, codes, ms, args.json, poses)
             if error is not None:
                 failed += 1
                 msg = f"qrreader: {path}: {error}"
@@ -158,10 +174,12 @@ class _SetUpError(str):
 
 
 _worker_reader = None
+_worker_pose = None
 
 
-def _worker_init(reader_kwargs):
-    global _worker_reader
+def _worker_init(reader_kwargs, pose=None):
+    global _worker_reader, _worker_pose
+    _worker_pose = pose
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)
@@ -172,11 +190,13 @@ def _worker_init(reader_kwargs):
         _worker_reader = _SetUpError(exc)
 
 
-def _read_file(path, reader=None, emit=None):
-    """([(frame index or None, codes, ms), ...], error message or None) of one file; emit(index, codes, ms) is
-    called per frame as it is read (in-process), else the frames are returned (worker process)."""
+def _read_file(path, reader=None, emit=None, pose=None):
+    """([(frame index or None, codes, ms, poses or None), ...], error message or None) of one file; emit(index,
+    codes, ms, poses) is called per frame as it is read (in-process), else the frames are returned (worker
+    process). pose: (CameraModel, code side in m) for poses, else None."""
     from .errors import QRReaderError
-    reader = _worker_reader if reader is None else reader
+    if reader is None:
+        reader, pose = _worker_reader, _worker_pose
     if isinstance(reader, _SetUpError):
         return [], reader
     done = []
@@ -185,29 +205,51 @@ def _read_file(path, reader=None, emit=None):
             t = time.perf_counter()
             codes = reader.decode(img)
             ms = 1e3 * (time.perf_counter() - t)
+            poses = _poses(codes, img, pose[0], pose[1], path) if pose is not None else None
             if emit:
-                emit(index, codes, ms)
+                emit(index, codes, ms, poses)
             else:
-                done.append((index, codes, ms))
+                done.append((index, codes, ms, poses))
     except (OSError, QRReaderError) as exc:
         return done, str(exc)
     return done, None
 
 
-def _print(path, index, codes, ms, as_json):
+def _poses(codes, img, camera, side, path):
+    """Per code its pose (qrreader.pose) or None; none at all for an image of another size than the
+    camera_info's (said once per file)."""
+    from .pose import code_pose
+    if not camera.fits(img.shape[1], img.shape[0]):
+        print(f"qrreader: {path}: {img.shape[1]}x{img.shape[0]} but the camera_info is for "
+              f"{camera.width}x{camera.height}: no poses", file=sys.stderr)
+        return [None] * len(codes)
+    return [code_pose(c, side, camera, img) for c in codes]
+
+
+def _print(path, index, codes, ms, as_json, poses=None):
     if as_json:
         rec = {"file": str(path)}
         if index is not None:
             rec["frame"] = index
         rec["codes"] = [c.to_dict() for c in codes]
+        if poses is not None:
+            from .pose import pose_dict
+            for d, p in zip(rec["codes"], poses):
+                d["pose"] = pose_dict(p) if p is not None else None
         rec["ms"] = round(ms, 2)
         print(json.dumps(rec, ensure_ascii=False), flush=True)
         return
     where = f"{path}" if index is None else f"{path}#{index}"
-    for c in codes:
+    for i, c in enumerate(codes):
         pts = " ".join(f"{x:.1f},{y:.1f}" for x, y in c.corners)
         flags = "".join([" inverted" if c.inverted else "", " mirrored" if c.mirrored else ""])
-        print(f"{where}: {c.text!r} [{pts}]{flags}", flush=True)
+        pose = ""
+        if poses is not None:
+            p = poses[i]
+            pose = " pose: no fit" if p is None else (
+                " pose: xyz " + ",".join(f"{v:.4f}" for v in p.tvec) + " m, quaternion xyzw "
+                + ",".join(f"{v:.4f}" for v in p.quaternion))
+        print(f"{where}: {c.text!r} [{pts}]{flags}{pose}", flush=True)
 
 
 if __name__ == "__main__":
