@@ -21,10 +21,10 @@ class P:
     the keyword of the same name, with `unset` (the default's "automatic") given as None."""
 
     def __init__(self, name, default, group, unit, text, rc=None, lo=None, hi=None, choices=(), reader=False,
-                 unset=None, node=True):
+                 unset=None, node=True, omit_unset=False):
         self.name, self.default, self.group, self.unit, self.text = name, default, group, unit, text
         self.rc, self.lo, self.hi, self.choices = rc, lo, hi, tuple(choices)
-        self.reader, self.unset, self.node = reader, unset, node
+        self.reader, self.unset, self.node, self.omit_unset = reader, unset, node, omit_unset
 
 
 GROUPS = {"input": "Image input", "detector": "Detector (qrreader.Reader)", "logging": "Logging and diagnostics",
@@ -39,6 +39,14 @@ TABLE = [
     P("compressed", False, "input", "-", "`true` is the same as `image_transport: compressed` (older name)"),
     P("max_rate", 0.0, "input", "Hz", "read at most this many frames per second; the others are skipped "
       "in the callback and counted (`frames skipped (max_rate)`); 0 = every frame", rc=2, lo=0.0, hi=1000.0),
+    P("effort", "balanced", "detector", "-", "effort level of the reader (qrreader.options.EFFORTS): `fast` "
+      "(the first pass alone, 50 ms deadline), `balanced` (no lost-finder search, 90 ms), `thorough` (every "
+      "pass, no deadline); a stream wants a bounded frame, so not `thorough` by default",
+      rc=1, reader=True, choices=(("fast", "first pass only, 50 ms"), ("balanced", "no lost-finder search, 90 ms"),
+                                  ("thorough", "every pass, no deadline"))),
+    P("deadline_ms", 0.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
+      "long, and the frame is published with what it read (counted as cut short); 0 = the effort's",
+      rc=1, lo=0.0, hi=10000.0, reader=True, unset=0.0, omit_unset=True),
     P("backend", "auto", "detector", "-", "`auto` (OpenCL when a device works, else NumPy), `opencl`, `numpy`",
       rc=1, reader=True, choices=(("auto", "OpenCL when a device works, else NumPy"),
                                   ("opencl", "OpenCL only (refused when unavailable)"), ("numpy", "NumPy (CPU)"))),
@@ -103,7 +111,11 @@ def reader_kwargs(params: dict) -> dict:
     for p in NODE_PARAMS:
         if p.reader:
             value = params[p.name]
-            out[p.name] = None if p.unset is not None and value == p.unset else value
+            if p.unset is not None and value == p.unset:
+                if p.omit_unset:
+                    continue          # the Reader's own default (e.g. the effort's deadline)
+                value = None
+            out[p.name] = value
     return out
 
 
