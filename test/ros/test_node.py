@@ -1,6 +1,8 @@
 """The qrreader node end to end: real roscore, real node process, real sensor_msgs frames with segno codes."""
 from __future__ import annotations
 
+import contextlib
+
 import itertools
 import subprocess
 import time
@@ -162,9 +164,9 @@ class SlowReader:
         return self.reader.decode(image)
 
 
-def test_frames_arriving_while_busy_are_dropped_but_the_newest_is_read(ros_node):
-    """In this process (to count): 10 frames in 0.2 s while each takes 0.5 s to read."""
-    node = QRReaderNode(dict(DEFAULTS, stats_period=0), reader=SlowReader(0.5))
+@contextlib.contextmanager
+def wired(node):
+    """A publisher into an in-process node and its answers by header stamp, both connected; unregistered after."""
     pub = rospy.Publisher(node.sub.resolved_name, Image, queue_size=100)
     arrays = {}
     sub = rospy.Subscriber(node.pub.resolved_name, QRCodeArray,
@@ -173,23 +175,32 @@ def test_frames_arriving_while_busy_are_dropped_but_the_newest_is_read(ros_node)
         deadline = time.monotonic() + 20
         while not (pub.get_num_connections() and sub.get_num_connections()) and time.monotonic() < deadline:
             time.sleep(0.05)
-        grey, _, _ = code_frame("burst")
-        frames = [image_msg(grey, "mono8") for _ in range(10)]
-        for f in frames:
-            pub.publish(f)
-            time.sleep(0.02)
-        deadline = time.monotonic() + 20
-        while frames[-1].header.stamp not in arrays and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert frames[-1].header.stamp in arrays, "the newest frame was not read"
-        assert [c.text for c in arrays[frames[-1].header.stamp].codes] == ["burst"]
-        counts = dict(node.counts)
-        assert counts["received"] == 10
-        assert counts["dropped"] >= 5 and counts["processed"] + counts["dropped"] == 10, counts
-        assert len(arrays) == counts["processed"]
+        yield pub, arrays
     finally:
         sub.unregister()
         pub.unregister()
+
+
+def test_frames_arriving_while_busy_are_dropped_but_the_newest_is_read(ros_node):
+    """In this process (to count): 10 frames in 0.2 s while each takes 0.5 s to read."""
+    node = QRReaderNode(dict(DEFAULTS, stats_period=0), reader=SlowReader(0.5))
+    try:
+        with wired(node) as (pub, arrays):
+            grey, _, _ = code_frame("burst")
+            frames = [image_msg(grey, "mono8") for _ in range(10)]
+            for f in frames:
+                pub.publish(f)
+                time.sleep(0.02)
+            deadline = time.monotonic() + 20
+            while frames[-1].header.stamp not in arrays and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert frames[-1].header.stamp in arrays, "the newest frame was not read"
+            assert [c.text for c in arrays[frames[-1].header.stamp].codes] == ["burst"]
+            counts = dict(node.counts)
+            assert counts["received"] == 10
+            assert counts["dropped"] >= 5 and counts["processed"] + counts["dropped"] == 10, counts
+            assert len(arrays) == counts["processed"]
+    finally:
         node.sub.unregister()
         node.pub.unregister()
 

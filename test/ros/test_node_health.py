@@ -21,7 +21,7 @@ from qrreader.ros.node import DEFAULTS, QRReaderNode
 from qrreader.ros.posing import frame_scope
 
 from test_extras import Collector, Node, camera_info, facing, image_msg, latest_status, render, values
-from test_node import code_frame, compressed_msg, next_header
+from test_node import code_frame, compressed_msg, next_header, wired
 
 
 def test_two_nodes_in_two_namespaces_publish_distinct_tf_frames(ros_node, tmp_path):
@@ -175,30 +175,22 @@ def test_frames_cut_short_are_counted_and_reported(ros_node):
 def test_max_rate_skips_and_counts_the_frames_beyond_it(ros_node):
     """30 frames at 30 Hz into a node with max_rate 10: about 10 read, the rest counted as over max_rate."""
     node = QRReaderNode(dict(DEFAULTS, stats_period=0, max_rate=10.0), reader=qrreader.Reader(backend="numpy"))
-    pub = rospy.Publisher(node.sub.resolved_name, Image, queue_size=100)
-    arrays = {}
-    sub = rospy.Subscriber(node.pub.resolved_name, QRCodeArray,
-                           lambda m: arrays.setdefault(m.header.stamp, m), queue_size=100)
     try:
-        deadline = time.monotonic() + 20
-        while not (pub.get_num_connections() and sub.get_num_connections()) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        grey, _, _ = code_frame("limited", scale=3, size=(320, 240), at=(40, 40))
-        t0 = time.monotonic()
-        for i in range(30):
-            msg = Image(height=240, width=320, encoding="mono8", step=320, data=grey.tobytes(), header=next_header())
-            pub.publish(msg)
-            time.sleep(max(0.0, t0 + (i + 1) / 30.0 - time.monotonic()))
-        deadline = time.monotonic() + 10
-        while node.counts["received"] < 30 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(0.5)
-        c = dict(node.counts)
-        assert c["received"] == 30, c
-        assert 7 <= c["processed"] <= 12 and 18 <= c["limited"] <= 23, c
-        assert c["processed"] + c["dropped"] + c["limited"] == 30, c
-        assert len(arrays) == c["processed"]
+        with wired(node) as (pub, arrays):
+            grey, _, _ = code_frame("limited", scale=3, size=(320, 240), at=(40, 40))
+            t0 = time.monotonic()
+            for i in range(30):
+                msg = Image(height=240, width=320, encoding="mono8", step=320, data=grey.tobytes(), header=next_header())
+                pub.publish(msg)
+                time.sleep(max(0.0, t0 + (i + 1) / 30.0 - time.monotonic()))
+            deadline = time.monotonic() + 10
+            while node.counts["received"] < 30 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(0.5)
+            c = dict(node.counts)
+            assert c["received"] == 30, c
+            assert 7 <= c["processed"] <= 12 and 18 <= c["limited"] <= 23, c
+            assert c["processed"] + c["dropped"] + c["limited"] == 30, c
+            assert len(arrays) == c["processed"]
     finally:
-        sub.unregister()
-        pub.unregister()
         _stop_in_process(node)
