@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import contextlib
-
 import itertools
 import subprocess
 import time
