@@ -33,6 +33,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from bench import peers
 from bench.synth import make_frame
 
 HERE = Path(__file__).resolve().parent
@@ -54,9 +55,9 @@ class Reader:
 
 
 class QR(Reader):
-    def __init__(self, backend, device=None, label=None):
+    def __init__(self, backend, device=None, label=None, params=None):
         import qrreader
-        self.r = qrreader.Reader(backend=backend, device=device)
+        self.r = qrreader.Reader(backend=backend, device=device, **(params or {}))
         self.name = label or f"qrreader-{backend}"
         self.info = f"backend={self.r.backend_name}" + (f", device={self.r.device_name}" if self.r.device_name else "")
         self._calls = []
@@ -80,7 +81,9 @@ class QR(Reader):
         be.threshold_scan = threshold_scan
 
     def stages(self):
-        d = dict(self.r.last_timing)
+        st = self.r.last_stats        # qrreader.stats.FrameStats: its numbers, and the passes counted
+        d = {k: v for k, v in vars(st).items() if isinstance(v, (int, float))}
+        d["passes"] = len(st.passes)
         for t in self._calls:      # summed over the passes
             for k, v in t.items():
                 if isinstance(v, (int, float)):
@@ -150,6 +153,9 @@ def make_readers(names: list[str], log) -> list[Reader]:
                     sel = f"{pname}: {dname}"
                     label = n if len(devs) == 1 else f"{n}[{dtype.lower()}:{dname[:16]}]"
                     out.append(QR("opencl", device=sel, label=label))
+            elif n.startswith("qrreader:"):          # a spec: qrreader:effort=fast,deadline_ms=30 (peers.parse_spec)
+                params = peers.parse_spec(n)[1]
+                out.append(QR(params.pop("backend", "auto"), params.pop("device", None), label=n, params=params))
             elif n == "zxingcpp":
                 out.append(ZXing())
             elif n == "zbar":
@@ -213,7 +219,7 @@ def run(args):
     log("frames ...")
     frames = load_frames(args, log)
     log("readers ...")
-    readers = make_readers(args.readers.split(","), log)
+    readers = make_readers(peers.split_specs(args.readers), log)
     if not readers:
         raise SystemExit("no reader available")
     log("warm-up ...")
