@@ -15,11 +15,22 @@ from .errors import BackendError
 
 try:
     from pyzbar import wrapper as zw
-except Exception as exc:  # libzbar0 missing: pyzbar raises ImportError at import
+except Exception as exc:  # pyzbar missing, or libzbar0 missing (pyzbar raises ImportError at import)
     zw = None
     _IMPORT_ERROR = exc
 else:
     _IMPORT_ERROR = None
+
+
+def missing_hint(exc: BaseException) -> str:
+    """What to install, for the error that made `import pyzbar` fail: the Python binding (pyzbar) or the
+    C library under it (libzbar0). Issue 16: the node under /usr/bin/python3 said "apt install libzbar0"
+    with libzbar0 installed and pyzbar missing (test_zbar_hint.py)."""
+    if isinstance(exc, ModuleNotFoundError) and (exc.name or "").split(".")[0] == "pyzbar":
+        return ("the Python package pyzbar is missing: apt install python3-pyzbar (Debian/Ubuntu, for "
+                "/usr/bin/python3), or pip install pyzbar (in a venv)")
+    return ("the ZBar library is missing: apt install libzbar0 (Debian/Ubuntu; brew install zbar on macOS); "
+            "pyzbar needs it")
 
 ZBAR_QRCODE = 64
 ZBAR_CFG_ENABLE = 0
@@ -75,7 +86,7 @@ class ZBar:
 
     def __init__(self):
         if zw is None:
-            raise BackendError(f"ZBar is not available (apt install libzbar0): {_IMPORT_ERROR}")
+            raise BackendError(f"ZBar is not available: {missing_hint(_IMPORT_ERROR)} ({_IMPORT_ERROR})")
 
     @staticmethod
     def _scanner(binary: bool):
