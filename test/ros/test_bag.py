@@ -1,4 +1,7 @@
 """qrreader-make-bag writes bags that ROS's own rosbag API reads: pixels, encodings, topics, stamps."""
+import time
+
+import pytest
 import cv2
 import numpy as np
 import rosbag
@@ -18,7 +21,7 @@ def test_images_to_bag_and_back(tmp_path):
         cv2.imwrite(str(paths[-1]), f)
     out = tmp_path / "out.bag"
     assert bag.main([str(tmp_path), "-o", str(out), "--rate", "4", "--topic", "/cam/image_raw",
-                     "--frame-id", "cam"]) == 0
+                     "--frame-id", "cam", "--start", "1.0"]) == 0
     msgs = list(rosbag.Bag(str(out)).read_messages())
     assert [t for t, _, _ in msgs] == ["/cam/image_raw"] * 3
     for i, ((_, m, t), f) in enumerate(zip(msgs, frames)):
@@ -51,3 +54,30 @@ def test_video_frames(tmp_path):
     out = tmp_path / "video.bag"
     assert bag.main([str(path), "-o", str(out), "--rate", "10"]) == 0
     assert rosbag.Bag(str(out)).get_message_count() == 5
+
+
+def test_stamps_start_now_by_default_and_loop_repeats(tmp_path):
+    # issue 16: stamps from 1970 made the node's latency figures meaningless outside sim time.
+    frames = [np.full((20, 30, 3), v, np.uint8) for v in (10, 200)]
+    for i, f in enumerate(frames):
+        cv2.imwrite(str(tmp_path / f"{i}.png"), f)
+    out = tmp_path / "loop.bag"
+    before = time.time()
+    assert bag.main([str(tmp_path), "-o", str(out), "--rate", "5", "--loop", "3"]) == 0
+    after = time.time()
+    msgs = list(rosbag.Bag(str(out)).read_messages())
+    assert len(msgs) == 6
+    stamps = [m.header.stamp.to_sec() for _, m, _ in msgs]
+    assert before - 0.01 <= stamps[0] <= after + 0.01
+    assert stamps == pytest.approx([stamps[0] + i / 5 for i in range(6)], abs=1e-6)
+    assert [int(BRIDGE.imgmsg_to_cv2(m)[0, 0, 0]) for _, m, _ in msgs] == [10, 200] * 3
+    assert [t for _, _, t in msgs] == [m.header.stamp for _, m, _ in msgs]
+
+
+@pytest.mark.parametrize("args", [["--loop", "0"], ["--rate", "0"]])
+def test_bad_loop_or_rate_is_a_usage_error(tmp_path, args, capsys):
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((8, 8, 3), np.uint8))
+    with pytest.raises(SystemExit) as exc:
+        bag.main([str(tmp_path / "a.png"), "-o", str(tmp_path / "x.bag")] + args)
+    assert exc.value.code == 2 and args[0] in capsys.readouterr().err
+    assert not (tmp_path / "x.bag").exists()

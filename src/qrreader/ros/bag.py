@@ -2,15 +2,17 @@
 
 Uses the PyPI `rosbags` package, so it needs no ROS installation and no master. Frames become
 sensor_msgs/Image (bgr8, or mono8 with --mono) or, with --compressed, sensor_msgs/CompressedImage on
-TOPIC/compressed; header stamps are START + i / RATE.
+TOPIC/compressed; header stamps are START + i / RATE, START = now unless given (stamps from 1970 make
+latency figures meaningless without sim time), and --loop N repeats the inputs N times.
 
-    qrreader-make-bag IMAGES_OR_VIDEOS... -o out.bag [--rate 10] [--topic /camera/image_raw]
-                      [--frame-id camera] [--mono] [--compressed [--format jpeg|png]]
+    qrreader-make-bag IMAGES_OR_VIDEOS... -o out.bag [--rate 10] [--start SECONDS] [--loop N]
+                      [--topic /camera/image_raw] [--frame-id camera] [--mono] [--compressed [--format jpeg|png]]
 """
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Iterable, Iterator
 
@@ -118,21 +120,28 @@ def main(argv=None) -> int:
     ap.add_argument("inputs", nargs="+", type=Path, help="image files, folders of images, or videos")
     ap.add_argument("-o", "--output", type=Path, required=True, help="bag to write (overwritten)")
     ap.add_argument("--rate", type=float, default=10.0, help="frames per second of the header stamps (default 10)")
-    ap.add_argument("--start", type=float, default=1.0, help="stamp of the first frame, seconds (default 1.0)")
+    ap.add_argument("--start", type=float, default=None,
+                    help="stamp of the first frame, seconds since the epoch (default: now)")
+    ap.add_argument("--loop", type=int, default=1, metavar="N",
+                    help="write the inputs N times over, stamps running on (default 1)")
     ap.add_argument("--topic", default="/camera/image_raw", help="image topic (default /camera/image_raw)")
     ap.add_argument("--frame-id", default="camera", help="header frame_id (default camera)")
     ap.add_argument("--mono", action="store_true", help="mono8 instead of bgr8")
     ap.add_argument("--compressed", action="store_true", help="sensor_msgs/CompressedImage on TOPIC/compressed")
     ap.add_argument("--format", choices=("jpeg", "png"), default="jpeg", help="with --compressed (default jpeg)")
     args = ap.parse_args(argv)
-    names = []
+    if args.loop < 1:
+        ap.error("--loop must be at least 1")
+    if args.rate <= 0:
+        ap.error("--rate must be > 0")
+    start = time.time() if args.start is None else args.start
 
     def frames():
-        for name, frame in read_frames(args.inputs):
-            names.append(name)
-            yield frame
+        for _ in range(args.loop):   # read again per round: a video's frames are not all kept in memory
+            for _name, frame in read_frames(args.inputs):
+                yield frame
 
-    stamps = write_bag(args.output, frames(), topic=args.topic, rate=args.rate, start=args.start,
+    stamps = write_bag(args.output, frames(), topic=args.topic, rate=args.rate, start=start,
                        frame_id=args.frame_id, mono=args.mono, compressed=args.compressed, fmt=args.format)
     if not stamps:
         args.output.unlink(missing_ok=True)
