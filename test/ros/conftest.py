@@ -1,7 +1,7 @@
 """Fixtures for the node tests: a real roscore on a free port, this process as a rospy node, and the
 qrreader node started as a real process (the devel-space relay, through rosrun).
 
-Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash` (test.sh does).
+Needs the catkin environment: `source tools/env.sh` (the .venv and the set-up's workspace; test.sh does).
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ try:
     import rospy
     from qrreader.msg import QRCodeArray
 except ImportError as exc:  # not under the venv + ws/devel environment
-    raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
+    raise pytest.UsageError(f"test/ros needs `source tools/env.sh` ({exc})")
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "bench"))
