@@ -8,7 +8,7 @@ setup(
     license="BSD-3-Clause",
     packages=find_packages("src"),
     package_dir={"": "src"},
-    python_requires=">=3.9",
+    python_requires=">=3.8",
     install_requires=[],  # pinned in requirements.txt / constraints.txt (numpy<2 for Debian's cv_bridge)
     entry_points={
         "console_scripts": [

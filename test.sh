@@ -10,10 +10,12 @@ status=0
 echo "== library tests (pytest, no ROS)"
 $py -m pytest -q test/unit || status=1
 
+echo "== library tests on Python 3.8 (ROS Noetic's; tools/py38.sh)"
+bash tools/py38.sh || status=1
+
 if [ -d test/ros ] || [ -d test/rostest ]; then
   # shellcheck disable=SC1091
-  source .venv/bin/activate
-  set +u; source ws/devel/setup.bash; set -u
+  source tools/env.sh
   export ROS_HOME="$root/.ros"
   if [ -d test/ros ]; then
     echo "== node tests (pytest with a real roscore)"
@@ -21,7 +23,7 @@ if [ -d test/ros ] || [ -d test/rostest ]; then
   fi
   if command -v catkin_lint >/dev/null; then
     echo "== catkin_lint -W2 --strict"
-    catkin_lint -W2 --strict -q ws/src/qrreader || status=1
+    catkin_lint -W2 --strict -q "$(tools/ws-path)/src/qrreader" || status=1
   fi
   if [ -d test/rostest ]; then
     echo "== rostest"
@@ -30,5 +32,7 @@ if [ -d test/ros ] || [ -d test/rostest ]; then
       rostest qrreader "$(basename "$t")" || { echo "rostest $(basename "$t") FAILED"; status=1; }
     done
   fi
+  echo "== the package with Debian's packages only: /usr/bin/python3, no .venv (tools/system_ws.sh)"
+  bash tools/system_ws.sh || status=1
 fi
 exit $status

@@ -1,0 +1,65 @@
+#!/usr/bin/env python3
+"""The OpenCL backend reads exactly what the NumPy backend reads, on whatever pyopencl and OpenCL driver
+this interpreter has (tools/system_ws.sh: Debian's python3-pyopencl and pocl-opencl-icd).
+
+    check_backends.py BAG_OR_IMAGE_FOLDER...
+
+Exit 0 when every frame gives the same codes (texts, payload bytes, corners to 1e-6 px) on both, at least
+one code was read and the OpenCL reader really ran on OpenCL (no fallback); 1 otherwise.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+def frames(path: Path):
+    if path.is_dir():
+        for p in sorted(path.iterdir()):
+            img = cv2.imread(str(p), cv2.IMREAD_COLOR | cv2.IMREAD_IGNORE_ORIENTATION)
+            if img is not None:
+                yield p.name, img
+    else:
+        import rosbag
+        from cv_bridge import CvBridge
+        bridge = CvBridge()
+        with rosbag.Bag(str(path)) as bag:
+            for i, (_, msg, _) in enumerate(bag.read_messages()):
+                yield f"{path.name}#{i}", bridge.imgmsg_to_cv2(msg, "bgr8")
+
+
+def codes(reader, img):
+    return [(c.text, bytes(c.data), np.round(np.asarray(c.corners, np.float64), 6).tolist())
+            for c in reader.decode(img)]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("inputs", nargs="+", type=Path)
+    args = ap.parse_args(argv)
+    import pyopencl
+    import qrreader
+    print(f"pyopencl {'.'.join(map(str, pyopencl.VERSION))} from {Path(pyopencl.__file__).parent}")
+    ocl = qrreader.Reader(backend="opencl")
+    ref = qrreader.Reader(backend="numpy")
+    print(f"OpenCL device: {getattr(ocl, 'device_name', '?')}")
+    n_frames = n_codes = bad = 0
+    for path in args.inputs:
+        for name, img in frames(path):
+            a, b = codes(ocl, img), codes(ref, img)
+            n_frames += 1
+            n_codes += len(b)
+            if a != b:
+                bad += 1
+                print(f"DIFFERENT {name}: opencl {a} numpy {b}")
+    if ocl.backend_name != "opencl":
+        print(f"the OpenCL reader fell back to {ocl.backend_name}")
+        return 1
+    print(f"{n_frames} frames, {n_codes} codes, {bad} frames differ")
+    return 0 if bad == 0 and n_codes > 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
