@@ -29,10 +29,17 @@
   <exec_depend>diagnostic_updater</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <!-- the core library; pyopencl (with PoCL), pyzbar and rosbags come from PyPI (requirements.txt) -->
+  <!-- the core library. Keys from ros/rosdistro (rosdep/rosdistro-python.yaml), except python3-pyopencl
+       and pocl-opencl-icd: rosdep/qrreader.yaml (README, "rosdep"). Debian's python3-pyzbar brings libzbar0. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
-  <exec_depend>libzbar0</exec_depend>
+  <exec_depend>python3-pyzbar</exec_depend>
+  <exec_depend>python3-pyopencl</exec_depend>
+  <exec_depend>pocl-opencl-icd</exec_depend>
+  <!-- the command line (qrreader: progress bar, images OpenCV refuses) and qrreader-make-bag (rosbags: pip) -->
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- launch files; demo.launch replays a bag -->
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rosbag</exec_depend>
@@ -42,5 +49,5 @@
   <test_depend>rosgraph</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>
-  <!-- and segno from PyPI (requirements-dev.txt) -->
+  <test_depend>python3-segno</test_depend>
 </package>
