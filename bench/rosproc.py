@@ -2,7 +2,7 @@
 qrreader node started through rosrun, both in their own process groups so that stopping them stops their
 children too. test/ros/conftest.py uses free_port() and stop() from here too.
 
-Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash`.
+Needs the catkin environment: `source tools/env.sh`.
 """
 from __future__ import annotations
 

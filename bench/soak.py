@@ -6,7 +6,7 @@ frames at a steady rate - half with codes (8 texts at different places and sizes
 checkerboard, text) - and records every QRCodeArray that comes back, the node's resident memory (VmRSS from
 /proc/PID/status, PID from the node's XML-RPC getPid) and its CPU time once a second.
 
-    source .venv/bin/activate; source ws/devel/setup.bash
+    source tools/env.sh
     python bench/soak.py --frames 10000 --rate 20 [--encoding bgr8] [--backend auto] [--json out/soak.json]
 
 Reports: frames published / answered (the node keeps only the newest frame, so a frame that arrives while

@@ -7,7 +7,7 @@ codes in turn, every text known) at a steady rate, each stamped with rospy.Time.
 publish call, as a camera driver stamps. Every QRCodeArray that comes back is matched to its frame by the
 header stamp (the node copies the image's stamp).
 
-    source .venv/bin/activate; source ws/devel/setup.bash
+    source tools/env.sh
     python bench/throughput.py                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
     python bench/throughput.py --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
 

@@ -12,15 +12,18 @@ bash "$root/tools/apt-install.sh" "${apt_pkgs[@]}" python3-pyopencl python3-pyzb
 if [ -n "${1:-}" ]; then
   ws="$1"; mkdir -p "$ws"
 else
-  ws="$(mktemp -d /tmp/qrreader-system-ws.XXXXXX)"
-  trap 'rm -rf "$ws"' EXIT
+  ws="$(mktemp -d /tmp/qrreader-system-ws.XXXXXX)"; temporary=1
 fi
 ws="$(cd "$ws" && pwd)"
 echo "== workspace $ws (the package copied into src/qrreader)"
 rm -rf "$ws/src/qrreader" "$ws/build" "$ws/devel"
 mkdir -p "$ws/src/qrreader"
 # what a clone holds: tracked and untracked files, nothing git ignores (.venv, build outputs)
-(cd "$root" && git ls-files -z --cached --others --exclude-standard | xargs -0 cp -P --parents -t "$ws/src/qrreader")
+if git -C "$root" rev-parse --git-dir >/dev/null 2>&1; then
+  (cd "$root" && git ls-files -z --cached --others --exclude-standard | xargs -0 cp -P --parents -t "$ws/src/qrreader")
+else
+  (cd "$root" && tar --exclude='./.venv*' --exclude=./.ros --exclude=./build -cf - .) | tar -xf - -C "$ws/src/qrreader"
+fi
 
 # Debian's PoCL chosen explicitly through a vendors folder of its own: with the pyopencl wheel's PoCL
 # also around, two platforms would appear (README, "Install it the ROS way").
@@ -44,4 +47,7 @@ echo "== rostest qrreader replay.test (system python)"
 in_ws rostest qrreader replay.test || { echo "rostest replay.test FAILED in the system-python workspace"; status=1; }
 # the node must have read on Debian's PoCL, not fallen back to NumPy
 grep -rqs "backend opencl on" "$ws/.ros/log" || { echo "the node did not run on OpenCL (logs: $ws/.ros/log)"; status=1; }
+if [ -n "${temporary:-}" ]; then
+  if [ $status -eq 0 ]; then rm -rf "$ws"; else echo "kept the workspace for a look: $ws"; fi
+fi
 exit $status

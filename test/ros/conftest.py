@@ -19,7 +19,7 @@ try:
     import rosgraph
     import rospy
     from qrreader.msg import QRCodeArray
-except ImportError as exc:  # not under the venv + ws/devel environment
+except ImportError as exc:  # not under the tools/env.sh environment
     raise pytest.UsageError(f"test/ros needs `source tools/env.sh` ({exc})")
 
 ROOT = Path(__file__).resolve().parents[2]
