@@ -26,15 +26,17 @@ log="$ROS_HOME/demo.log"
 timeout --signal=INT --kill-after=10 300 roslaunch --screen qrreader demo.launch end_launch:=false "$@" \
   > "$log" 2>&1 &
 launch=$!
-trap 'kill -INT "$launch" 2>/dev/null || true' INT TERM
+# Ctrl-C (loop:=true) reaches this script; roslaunch, a background job, is told here.
+trap 'stopping=1; kill -INT "$launch" 2>/dev/null || true' INT TERM
 tail -n +1 -f --pid="$launch" "$log" &
 shown=$!
+stopping=
 while kill -0 "$launch" 2>/dev/null; do
-  if grep -q '^qrreader_print: .* exiting$' "$log"; then
+  if [ -z "$stopping" ] && grep -q '^qrreader_print: .* exiting$' "$log"; then
+    stopping=1
     kill -INT "$launch" 2>/dev/null || true
-    break
   fi
-  sleep 0.5
+  sleep 0.5 || true     # interrupted by Ctrl-C: keep waiting for roslaunch to shut down
 done
 status=0
 wait "$launch" || status=$?
