@@ -1,7 +1,8 @@
 """ReaderOptions: every knob of the reader a user may turn, one sentence and a default each.
 
-    Reader()                                  # the defaults below
+    Reader()                                  # the defaults below ("thorough")
     Reader(backend="numpy", C=7)              # overrides
+    Reader(effort="fast", deadline_ms=30)     # an effort level (EFFORTS), and overrides on top
     Reader(ReaderOptions(window=41), C=7)     # an options object, and overrides on top
 
 Constants that are not meant to be turned stay private in the module that uses them; the measurements
@@ -18,8 +19,20 @@ from .backends import BACKENDS
 from .threshold import check_window
 
 
+# What each effort level changes from the defaults (= "thorough", today's reader). Measured on the BoofCV dev
+# half fitted to 1920x1080 (README, "Effort levels"; bench/front.py): fast is the first pass alone, read with
+# a small ZBar budget, balanced drops the lost-finder search and halves the budget; both have a deadline.
+EFFORTS = {
+    "thorough": {},
+    "balanced": {"lost_finders": False, "zbar_budget": 30, "max_failures": 6, "deadline_ms": 90.0},
+    "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "max_failures": 4,
+             "zbar_budget": 12, "deadline_ms": 50.0},
+}
+
+
 @dataclass(frozen=True)
 class ReaderOptions:
+    effort: str = "thorough"              # the preset these options started from (EFFORTS; ReaderOptions.preset)
     # --- where the per-pixel work runs
     backend: str = "auto"                 # "auto" (OpenCL GPU, else OpenCL CPU, else NumPy), "opencl", "numpy"
     device: Optional[str] = None          # OpenCL device: "gpu", "cpu", "P:D" or part of its name; None: $QRREADER_OPENCL_DEVICE
@@ -29,6 +42,7 @@ class ReaderOptions:
     tol_module: int = _scan.DEFAULT_TOL_MODULE   # outer runs within 1 -+ tol/10 modules
     tol_centre: int = _scan.DEFAULT_TOL_CENTRE   # centre run within 3 -+ tol/10 modules
     max_hits_per_line: int = _scan.DEFAULT_MAX_HITS  # finder hits kept per row or column
+    first_pass_pixels: int = 0            # the first pass on the frame scaled down by a whole factor to at most this many px (0: full size)
     # --- candidates
     max_candidates: int = 300             # finder triplets considered per pass, best first
     max_failures: int = 10                # a pass stops after this many triplets that did not read (+2 per code read)
@@ -37,17 +51,30 @@ class ReaderOptions:
     small_frame_pixels: int = 250_000     # frames up to this size are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
+    # --- time
+    deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none
     # --- ZBar budget (budget.py)
     zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
     zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls
 
+    @classmethod
+    def preset(cls, effort: str, **overrides) -> "ReaderOptions":
+        """The options of an effort level ("fast", "balanced", "thorough"), with overrides on top."""
+        if effort not in EFFORTS:
+            raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {effort!r}")
+        return cls(effort=effort, **EFFORTS[effort]).replace(**overrides)
+
     def __post_init__(self):
+        if self.effort not in EFFORTS:
+            raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {self.effort!r}")
+        if self.deadline_ms is not None and not self.deadline_ms > 0:
+            raise ValueError(f"deadline_ms must be > 0 (or None for none), got {self.deadline_ms!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.window is not None:
             object.__setattr__(self, "window", check_window(self.window))
         for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
-                     "small_frame_pixels", "zbar_budget", "zbar_pixels"):
+                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels"):
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def replace(self, **overrides) -> "ReaderOptions":
