@@ -7,7 +7,7 @@ codes in turn, every text known) at a steady rate, each stamped with rospy.Time.
 publish call, as a camera driver stamps. Every QRCodeArray that comes back is matched to its frame by the
 header stamp (the node copies the image's stamp).
 
-    source .venv/bin/activate; source ws/devel/setup.bash
+    source tools/env.sh
     python -m bench.throughput                                    # 1920x1080 bgr8 at 30 Hz for 60 s, opencl + numpy
     python -m bench.throughput --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
     python -m bench.throughput --photos ../shared/data/boofcv_qr_v3_dev --seconds 20 --backends default \

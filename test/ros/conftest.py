@@ -1,7 +1,7 @@
 """Fixtures for the node tests: a real roscore on a free port, this process as a rospy node, and the
 qrreader node started as a real process (the devel-space relay, through rosrun).
 
-Needs the catkin environment: `source .venv/bin/activate; source ws/devel/setup.bash` (test.sh does).
+Needs the catkin environment: `source tools/env.sh` (the .venv and the set-up's workspace; test.sh does).
 """
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ try:
     import rosgraph
     import rospy
     from qrreader.msg import QRCodeArray
-except ImportError as exc:  # not under the venv + ws/devel environment
-    raise pytest.UsageError(f"test/ros needs `source .venv/bin/activate; source ws/devel/setup.bash` ({exc})")
+except ImportError as exc:  # not under the tools/env.sh environment
+    raise pytest.UsageError(f"test/ros needs `source tools/env.sh` ({exc})")
 
 # the bench scripts' process helpers; test_bad_input_master.py and test_extras.py import _free_port, _stop from here
 from bench.rosproc import free_port as _free_port, start_roscore as _start_roscore, stop as _stop  # noqa: F401
