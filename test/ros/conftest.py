@@ -26,6 +26,11 @@ from bench.rosproc import free_port as _free_port, start_roscore as _start_rosco
 ROOT = Path(__file__).resolve().parents[2]
 
 
+# The node tests check what arrives for each frame, on machines of any load: no deadline unless a test asks
+# (the node's default effort, balanced, cuts a frame at 90 ms; test_node_health.py tests the cut-short count).
+THOROUGH = {"effort": "thorough"}
+
+
 def symbol_frame(qr, scale: int, size, at):
     """A white grey frame (size = (w, h)) with the segno symbol qr drawn at `at`, scale px per module, no
     quiet zone of its own; and the symbol's corners TL, TR, BR, BL in pixel-edge coordinates."""
@@ -62,7 +67,7 @@ class NodeProcess:
         self.ns, self.log_path = ns, log_path
         args = [f"__name:=qrreader{ns.replace('/', '_')}", f"image:={ns}/image", f"qr_codes:={ns}/qr_codes"] + \
             ([] if "image_transport" in params else [f"_compressed:={str(compressed).lower()}"]) + \
-            [f"_{k}:={v}" for k, v in params.items()]
+            [f"_{k}:={v}" for k, v in dict(THOROUGH, **params).items()]
         self._log = open(log_path, "w")
         self.proc = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", *args], stdout=self._log,
                                      stderr=subprocess.STDOUT, start_new_session=True)

@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header, String
 
-from conftest import _stop
+from conftest import THOROUGH, _stop
 from qrreader.msg import QRCodeArray
 from qrreader.pose import quaternion_to_rotation
 
@@ -37,7 +37,7 @@ class Node:
         self.ns, self.log_path = ns, log_path
         self.name = f"{ns}/reader"
         args = ["__ns:=" + ns, "__name:=reader", "image:=image", "qr_codes:=qr_codes"] + \
-            [f"_{k}:={v}" for k, v in params.items()]
+            [f"_{k}:={v}" for k, v in dict(THOROUGH, **params).items()]
         self._log = open(log_path, "w")
         self.proc = subprocess.Popen(["rosrun", "qrreader", node_type, *args], stdout=self._log,
                                      stderr=subprocess.STDOUT, start_new_session=True)
