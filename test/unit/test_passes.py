@@ -94,3 +94,13 @@ def test_outcome_wants_a_window_only_when_the_left_overs_module_does_not_suit_th
     assert outcome_of(spots, np.array([20.0]), np.array([30]), 41, 1).want == 121
     assert outcome_of([Spot(10.0, 10.0, 6.0, True)], np.array([6.0]), np.array([30]), 41, 1).want is None
     assert outcome_of([Spot(1.0, 1.0, 1.0, False)] * 41, np.ones(41), np.ones(41), 41, 1) == PassOutcome()
+
+
+def test_the_first_pass_is_scaled_down_by_a_whole_factor_to_at_most_first_pass_pixels():
+    from qrreader.passes import first_pass
+    assert (first_pass(HD, ReaderOptions()).scale, first_pass(HD, ReaderOptions()).window) == (1, 91)
+    p = first_pass(HD, ReaderOptions(first_pass_pixels=600_000))
+    assert (p.scale, p.window, p.reason) == (2, 45, "first, 2x smaller")
+    assert first_pass(VGA, ReaderOptions(first_pass_pixels=600_000)).scale == 1
+    # the scaled-down pass for frames without a code is not run again at the first pass's scale
+    assert "scaled down (nothing read)" not in reasons(plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(), 2))
