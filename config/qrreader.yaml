@@ -12,13 +12,11 @@ max_rate: 0.0               # [Hz] read at most this many frames per second; the
                             # callback and counted (frames skipped (max_rate)); 0 = every frame
 
 # Detector (qrreader.Reader)
-effort: "balanced"          # effort level of the reader (qrreader.options.EFFORTS): fast (the first pass
-                            # alone, 50 ms deadline), balanced (no lost-finder search, 90 ms), thorough
-                            # (every pass, no deadline); a stream wants a bounded frame, so not thorough by
-                            # default
-deadline_ms: 0.0            # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
-                            # the frame is published with what it read (counted as cut short); 0 = the
-                            # effort's
+effort: "balanced"          # how much work a frame gets (qrreader.options.EFFORTS): fast (the first pass
+                            # alone, a small ZBar budget), balanced (no lost-finder search, half the
+                            # budget), thorough (every pass)
+deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
+                            # the frame is published with what it read (counted as cut short); 0 = none
 backend: "auto"             # auto (OpenCL when a device works, else NumPy), opencl, numpy
 device: ""                  # OpenCL device: gpu, cpu, P:D indices or part of the device name; empty:
                             # $QRREADER_OPENCL_DEVICE, else the first GPU, else the first device

@@ -19,15 +19,13 @@ from .backends import BACKENDS
 from .threshold import check_window
 
 
-# What each effort level changes from the defaults (= "thorough", today's reader). Measured on the BoofCV dev
-# half fitted to 1920x1080 (README, "Effort levels"; bench/front.py): fast is the first pass alone, read with
-# a small ZBar budget, balanced drops the lost-finder search and halves the budget; both have a deadline.
+# What each effort level changes from the defaults (= "thorough", today's reader): how much work a frame gets.
+# A time bound is deadline_ms, apart (the node sets one). Measured: README, "How fast it reads"; bench/front.py.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "faint_when_empty": False, "zbar_budget": 30, "max_failures": 6,
-                 "deadline_ms": 90.0},
+    "balanced": {"lost_finders": False, "faint_when_empty": False, "zbar_budget": 30, "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
-             "max_failures": 4, "zbar_budget": 12, "deadline_ms": 50.0},
+             "max_failures": 4, "zbar_budget": 12},
 }
 
 

@@ -47,9 +47,8 @@ def test_dynamic_reconfigure_config_is_built_from_the_table():
 
 def test_reader_keywords_and_choices():
     kw = params.reader_kwargs(dict(node.DEFAULTS, window=41, device=""))
-    # deadline_ms 0 is left out: the effort's own deadline stands
-    assert kw == {"effort": "balanced", "backend": "auto", "device": None, "window": 41, "C": 10}
-    assert params.reader_kwargs(dict(node.DEFAULTS, deadline_ms=30.0))["deadline_ms"] == 30.0
+    assert kw == {"effort": "balanced", "deadline_ms": 100.0, "backend": "auto", "device": None, "window": 41, "C": 10}
+    assert "deadline_ms" not in params.reader_kwargs(dict(node.DEFAULTS, deadline_ms=0.0))   # 0: none
     params.check_choices(node.DEFAULTS)
     import pytest
     with pytest.raises(ValueError, match="~image_transport must be 'raw' or 'compressed', got 'theora'"):

@@ -19,8 +19,9 @@ def test_thorough_is_the_default_reader():
 
 
 def test_an_effort_is_a_preset_that_overrides_change():
-    o = qrreader.Reader(effort="fast", backend="numpy", zbar_budget=20).options
-    assert (o.effort, o.extra_passes, o.lost_finders, o.deadline_ms, o.zbar_budget) == ("fast", False, False, 50.0, 20)
+    o = qrreader.Reader(effort="fast", backend="numpy", zbar_budget=20, deadline_ms=40).options
+    assert (o.effort, o.extra_passes, o.lost_finders, o.deadline_ms, o.zbar_budget) == ("fast", False, False, 40, 20)
+    assert ReaderOptions.preset("balanced").deadline_ms is None     # a time bound is asked for apart
     assert set(EFFORTS) == {"fast", "balanced", "thorough"}
 
 
@@ -37,7 +38,7 @@ def test_options_and_effort_together_are_refused():
 
 
 def test_fast_reads_a_plain_code_in_one_pass():
-    r = qrreader.Reader(effort="fast", backend="numpy", deadline_ms=None)   # the plan, not the clock
+    r = qrreader.Reader(effort="fast", backend="numpy")
     frame = np.full((1080, 1920), 255, np.uint8)
     code = render("fast one pass", scale=6)
     frame[300:300 + code.shape[0], 500:500 + code.shape[1]] = code

@@ -39,13 +39,13 @@ TABLE = [
     P("compressed", False, "input", "-", "`true` is the same as `image_transport: compressed` (older name)"),
     P("max_rate", 0.0, "input", "Hz", "read at most this many frames per second; the others are skipped "
       "in the callback and counted (`frames skipped (max_rate)`); 0 = every frame", rc=2, lo=0.0, hi=1000.0),
-    P("effort", "balanced", "detector", "-", "effort level of the reader (qrreader.options.EFFORTS): `fast` "
-      "(the first pass alone, 50 ms deadline), `balanced` (no lost-finder search, 90 ms), `thorough` (every "
-      "pass, no deadline); a stream wants a bounded frame, so not `thorough` by default",
-      rc=1, reader=True, choices=(("fast", "first pass only, 50 ms"), ("balanced", "no lost-finder search, 90 ms"),
-                                  ("thorough", "every pass, no deadline"))),
-    P("deadline_ms", 0.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
-      "long, and the frame is published with what it read (counted as cut short); 0 = the effort's",
+    P("effort", "balanced", "detector", "-", "how much work a frame gets (qrreader.options.EFFORTS): `fast` "
+      "(the first pass alone, a small ZBar budget), `balanced` (no lost-finder search, half the budget), "
+      "`thorough` (every pass)",
+      rc=1, reader=True, choices=(("fast", "the first pass alone"), ("balanced", "no lost-finder search"),
+                                  ("thorough", "every pass"))),
+    P("deadline_ms", 100.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
+      "long, and the frame is published with what it read (counted as cut short); 0 = none",
       rc=1, lo=0.0, hi=10000.0, reader=True, unset=0.0, omit_unset=True),
     P("backend", "auto", "detector", "-", "`auto` (OpenCL when a device works, else NumPy), `opencl`, `numpy`",
       rc=1, reader=True, choices=(("auto", "OpenCL when a device works, else NumPy"),
