@@ -242,6 +242,7 @@ def chart(cells, meta, path) -> bool:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     names = [n for n, _ in meta["readers"]]
     groups = [g for g in dict.fromkeys(g for g, _, _ in cells)
@@ -262,6 +263,7 @@ def chart(cells, meta, path) -> bool:
                 ax.scatter([max(cell.stat(50), 1e-2)], [100 * cell.found / cell.n], marker=markers[k % len(markers)],
                            s=45, label=n, color=f"C{k % 10}")
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())     # minor labels of a short decade overlap
             ax.set_ylim(0, 103)
             ax.set_title(f"{g}, {size}", fontsize=9)
             ax.set_xlabel("median ms per image", fontsize=8)
