@@ -7,6 +7,7 @@
   <arg name="compressed" default="" doc="true: the same as image_transport:=compressed (older name); empty: as in config"/>
   <arg name="backend" default="" doc="auto | opencl | numpy; empty: as in config"/>
   <arg name="effort" default="" doc="fast | balanced | thorough; empty: as in config"/>
+  <arg name="deadline_ms" default="" doc="per frame, ms (0: none); empty: as in config"/>
   <arg name="camera_info" default=""
        doc="sensor_msgs/CameraInfo topic for poses; empty: the camera_info beside IMAGE (/cam/image_raw -> /cam/camera_info)"/>
   <arg name="code_size" default="" doc="side of the codes, metres, for their poses; empty: as in config (0: no pose)"/>
@@ -21,6 +22,7 @@
     <param if="$(eval compressed != '')" name="compressed" type="bool" value="$(arg compressed)"/>
     <param if="$(eval backend != '')" name="backend" type="str" value="$(arg backend)"/>
     <param if="$(eval effort != '')" name="effort" type="str" value="$(arg effort)"/>
+    <param if="$(eval deadline_ms != '')" name="deadline_ms" type="double" value="$(arg deadline_ms)"/>
     <param if="$(eval code_size != '')" name="code_size" type="double" value="$(arg code_size)"/>
     <remap from="image" to="$(arg image)"/>
     <remap if="$(eval camera_info != '')" from="camera_info" to="$(arg camera_info)"/>

@@ -27,8 +27,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 # The node tests check what arrives for each frame, on machines of any load: no deadline unless a test asks
-# (the node's default effort, balanced, cuts a frame at 90 ms; test_node_health.py tests the cut-short count).
-THOROUGH = {"effort": "thorough"}
+# (the node's default, balanced with a 100 ms deadline, returned an 8K frame empty; test_node_health.py tests the
+# cut-short count).
+THOROUGH = {"effort": "thorough", "deadline_ms": 0.0}
 
 
 def symbol_frame(qr, scale: int, size, at):

@@ -108,6 +108,7 @@ def restarted(tmp_path_factory):
     master = Master(tmp)
     master.start()
     node = master.spawn(["rosrun", "qrreader", "qrreader_node", "__name:=qr_restart", "image:=/rs/image",
+                         "_effort:=thorough", "_deadline_ms:=0",      # conftest.THOROUGH: no clock in the answers
                          "qr_codes:=/rs/qr_codes"], "node")
     a = b = None
     try:
