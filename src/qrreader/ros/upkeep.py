@@ -131,9 +131,10 @@ class Upkeep:
                     new.decode(np.zeros((64, 64), np.uint8))
                     self.reader = new
                 self.params.update(detector)
-                rospy.loginfo("qrreader: reconfigured: backend %s%s, window %s, C %s", new.backend_name,
-                              f" on {new.device_name}" if new.device_name else "", config.window or "auto",
-                              config.C)
+                rospy.loginfo("qrreader: reconfigured: effort %s, deadline %s, backend %s%s, window %s, C %s",
+                              new.options.effort, f"{new.options.deadline_ms:g} ms" if new.options.deadline_ms else "none",
+                              new.backend_name, f" on {new.device_name}" if new.device_name else "",
+                              config.window or "auto", config.C)
             except (qrreader.QRReaderError, ValueError) as exc:
                 rospy.logerr("qrreader: cannot reconfigure the reader (%s); keeping %s", exc,
                              ", ".join(f"{k}={self.params[k]!r}" for k in DETECTOR))
