@@ -51,6 +51,8 @@ if [ -f CMakeLists.txt ]; then
     case "$(basename "$entry")" in build) continue ;; esac
     ln -sfn "$entry" "$pkg/$(basename "$entry")"
   done
+  # cfg/QRReader.cfg reads the parameter table (src/qrreader/ros/params.py), which catkin does not know of
+  [ src/qrreader/ros/params.py -nt cfg/QRReader.cfg ] && touch cfg/QRReader.cfg
   # shellcheck disable=SC1091
   source .venv/bin/activate
   (cd "$ws" && catkin_make -DPYTHON_EXECUTABLE="$root/.venv/bin/python" -DCATKIN_ENABLE_TESTING=ON > build.log 2>&1) \
