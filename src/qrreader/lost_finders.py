@@ -19,11 +19,11 @@ from .frame import Frame, PassState
 from .geometry import inside, inside_many
 from .grouping import Triplet
 from .guesses import read_triplet
+from .passes import MAX_LEFT_OVER
 from .probes import finder_near, timing_size
 
 _MAX_HYPOTHESES = 120               # per pass: hypotheses whose timing patterns are counted
 _SIZE_FITS = (21 - 4.0, 177 + 0.2 * 177)   # the spacing sizes a timing count n (21..177) can agree with
-_MAX_LEFT = 40                      # more left-overs than this are texture: no pairs
 
 
 @dataclass
@@ -56,7 +56,8 @@ class _PairSearch:
                 if max(mi, mj) > 1.4 * min(mi, mj):
                     continue
                 mm = 0.5 * (mi + mj)
-                d = float(np.hypot(*(np.array([fp.x[j], fp.y[j]], np.float64) - np.array([fp.x[i], fp.y[i]], np.float64))))
+                P = np.array([fp.x[i], fp.y[i]], np.float64)
+                d = float(np.hypot(*(np.array([fp.x[j], fp.y[j]], np.float64) - P)))
                 if 13 * mm <= d <= 250 * mm:
                     yield i, j
 
@@ -93,7 +94,7 @@ class _PairSearch:
 def complete_pairs(frame: Frame, ps: PassState) -> None:
     """Read the lost-finder hypotheses of the pass's left-over pairs; adds to frame.found and ps.used."""
     left = ps.left_over()
-    if len(left) < 2 or len(left) > _MAX_LEFT:
+    if len(left) < 2 or len(left) > MAX_LEFT_OVER:
         return
     fp, scale, grey = ps.fp, ps.scale, frame.grey
     search = _PairSearch(fp, grey.shape, scale)

@@ -22,6 +22,7 @@ _ROI_MODULES_UNLIKE = 30  # this many when none looks like a finder,
 _ROI_MIN = 96            # at least this many px,
 _ROI_MIN_SIDE = 128      # with box sides powers of two from this (few buffer sizes),
 ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more than this of it
+MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 
 
 class Spot(NamedTuple):
@@ -34,7 +35,7 @@ class Spot(NamedTuple):
 
 @dataclass
 class PassOutcome:
-    """What a pass leaves for the next ones: its left-over finder patterns (none when over 40: texture)."""
+    """What a pass leaves for the next ones: its left-over finder patterns (none when over MAX_LEFT_OVER: texture)."""
     left: int = 0                     # how many
     want: Optional[int] = None        # a window (frame px) that suits them, when this pass's does not
     spots: Tuple[Spot, ...] = ()
@@ -111,7 +112,7 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
 
 def outcome_of(spots: List[Spot], modules: np.ndarray, strength: np.ndarray, window: int, scale: float) -> PassOutcome:
     """The PassOutcome of a pass with these left-over spots (their module in pass px and hit counts)."""
-    if not spots or len(spots) > 40:
+    if not spots or len(spots) > MAX_LEFT_OVER:
         return PassOutcome()
     fit = max(int(round(6 * leftover_module(modules, strength) * scale)) | 1, 15)
     want = None if 0.6 * window * scale <= fit <= 1.6 * window * scale else fit

@@ -24,7 +24,7 @@ from .guesses import UNCOUNTED, read_triplet, timing_count
 from .image import stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
-from .passes import Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes
+from .passes import MAX_LEFT_OVER, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes
 from .result import QRCode
 from .stats import FrameStats, PassStats
 from .threshold import auto_window
@@ -139,7 +139,7 @@ class Reader:
             return None
         s.finder_patterns, s.triplets = len(fp), len(triplets)
         left = ps.left_over()
-        if not left or len(left) > 40:
+        if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
         like = ps.finder_like if self.options.extra_passes else (lambda i: False)   # only extra passes ask
         spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i))
