@@ -19,6 +19,8 @@ from .finders import FinderPatterns
 MAX_PATTERNS = 400    # per polarity, strongest first
 EXHAUSTIVE = 40       # up to this many patterns every triple is scored; above, triples are predicted
 MAX_TRIPLETS = 100
+MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
+GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
 
 @dataclass
@@ -30,10 +32,10 @@ class Triplet:
 
 
 def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None,
-                  deadline: float | None = None) -> list[Triplet]:
+                  deadline: float | None = None) -> "Triplets":
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
-    two codes are dropped (see _legs_cross_gap); past `deadline` (time.perf_counter()) no more are
-    tested (a sheet of 60 codes gap-tests 18,000 triplets)."""
+    two codes are dropped (see _legs_cross_gap), a chunk at a time as the sequence is read (Triplets);
+    past `deadline` (time.perf_counter()) no more are tested (a sheet of 60 codes gap-tests 18,000 triplets)."""
     parts = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
@@ -41,27 +43,90 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
             continue
         tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx, deadline)
         if deadline is not None and time.perf_counter() > deadline:
-            return []                                          # no time left to read one anyway
+            return Triplets.empty()                            # no time left to read one anyway
         if len(tri):
             parts.append(_score(fp, idx[tri]))
     if not parts:
-        return []
+        return Triplets.empty()
     tl, tr, bl, score = (np.concatenate(x) for x in zip(*parts))
     order = np.argsort(score, kind="stable")
-    if dark is None:
-        order = order[:max_triplets]
-    else:
-        # the gap test in score order, a chunk at a time, until enough triplets survive
-        kept = []
-        for lo in range(0, min(len(order), MAX_GAP_TESTS), 512):
-            if deadline is not None and time.perf_counter() > deadline:
-                break
-            chunk = order[lo:lo + 512]
-            kept.append(chunk[~_legs_cross_gap(dark, fp, tl[chunk], tr[chunk], bl[chunk])])
-            if sum(len(k) for k in kept) >= max_triplets:
-                break
-        order = np.concatenate(kept)[:max_triplets] if kept else order[:0]
-    return [Triplet(int(tl[i]), int(tr[i]), int(bl[i]), float(score[i])) for i in order]
+    return Triplets(fp, (tl, tr, bl, score), order, max_triplets, dark, deadline)
+
+
+class Triplets:
+    """find_triplets' answer: a sequence of Triplet, best first, whose gap test runs a chunk of candidates at a
+    time when an item not yet tested is asked for. A reader that stops early (its deadline, its budget) does
+    not pay for the rest: a 60-code sheet's 18,000 candidates took ~100 ms before its first code was read
+    (lots/image001 at 1920x1080, 0 codes with a 90 ms deadline). Read in full it holds what a list made
+    at once would (test_grouping.py)."""
+
+    CHUNK = 512
+
+    def __init__(self, fp: FinderPatterns, cand, order: np.ndarray, max_triplets: int,
+                 dark: np.ndarray | None, deadline: float | None):
+        self._fp, self._cand, self._dark, self._deadline = fp, cand, dark, deadline
+        self._max = max_triplets
+        if dark is None:
+            order = order[:max_triplets]
+            self._order = order[:0]
+            self._items = [self._make(i) for i in order]
+        else:
+            self._order = order[:MAX_GAP_TESTS]
+            self._items = []
+        self._tested = 0
+        self.exclude: set = set()   # patterns inside codes read: candidates with one are not tested or kept
+
+    @classmethod
+    def empty(cls) -> "Triplets":
+        return cls(None, None, np.zeros(0, np.int64), 0, None, None)
+
+    def _make(self, i) -> Triplet:
+        tl, tr, bl, score = self._cand
+        return Triplet(int(tl[i]), int(tr[i]), int(bl[i]), float(score[i]))
+
+    @property
+    def done(self) -> bool:
+        return (self._tested >= len(self._order) or len(self._items) >= self._max
+                or (self._deadline is not None and time.perf_counter() > self._deadline))
+
+    def _grow(self) -> None:
+        tl, tr, bl, _ = self._cand
+        chunk = self._order[self._tested:self._tested + self.CHUNK]
+        self._tested += len(chunk)
+        if self.exclude:
+            used = np.fromiter(self.exclude, np.int64)
+            chunk = chunk[~(np.isin(tl[chunk], used) | np.isin(tr[chunk], used) | np.isin(bl[chunk], used))]
+        kept = chunk[~_legs_cross_gap(self._dark, self._fp, tl[chunk], tr[chunk], bl[chunk])]
+        self._items.extend(self._make(i) for i in kept[:self._max - len(self._items)])
+
+    def __getitem__(self, k: int) -> Triplet:
+        while k >= len(self._items) and not self.done:
+            self._grow()
+        return self._items[k]
+
+    def __len__(self) -> int:
+        while not self.done:
+            self._grow()
+        return len(self._items)
+
+    def __iter__(self):
+        k = 0
+        while True:
+            try:
+                yield self[k]
+            except IndexError:
+                return
+            k += 1
+
+    @property
+    def known(self) -> int:
+        """Triplets made so far (without testing more)."""
+        return len(self._items)
+
+    @property
+    def tested(self) -> int:
+        """Candidates gap-tested so far."""
+        return self._tested
 
 
 def _all_triples(n: int) -> np.ndarray:
@@ -70,8 +135,6 @@ def _all_triples(n: int) -> np.ndarray:
     return np.stack([i[m], j[m], k[m]], axis=1)
 
 
-MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
-GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
 
 def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np.ndarray, bl: np.ndarray,
@@ -121,12 +184,15 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
     return bad
 
 
+_BAND = 64.0   # px: patterns are searched in horizontal bands this tall, sorted by x within each
+
+
 def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | None = None) -> np.ndarray:
     """Dense scenes (dozens of codes): instead of all n^3 triples, for every ordered pair (corner a,
     leg b) of plausible length, look for a third pattern near a + (b - a) turned by +-90 degrees: the
-    nearest pattern (the first on ties), when within 0.45 of the leg. Only patterns within that reach in
-    x are measured (sorted by x; 1.7x faster than the full n x n distances, the same triples on 39 recorded
-    calls of dense and textured photos)."""
+    nearest pattern (the smallest index on ties), when within 0.45 of the leg. Only the patterns in the
+    square around the prediction that holds that circle are measured, found by x within each _BAND-tall
+    row band that the square touches (the same triples as measuring all n: test_grouping.py)."""
     p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
     m = fp.module[idx]
     n = len(idx)
@@ -137,39 +203,55 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | No
     a, b, d = a[ok], b[ok], d[ok]
     found = []
     p32 = p.astype(np.float32)
-    order = np.argsort(p32[:, 0], kind="stable")
-    xs = p32[order, 0].astype(np.float64)
+    # one sorted key per pattern: its band, then x (exact in float64: bands are integers, x a float32)
+    band = np.floor(p32[:, 1].astype(np.float64) / _BAND)
+    span = float(p32[:, 0].max()) - float(p32[:, 0].min()) + 4 * float(d.max(initial=0)) + 16
+    x0 = float(p32[:, 0].min()) - 2 * float(d.max(initial=0)) - 8
+    key = band * span + (p32[:, 0].astype(np.float64) - x0)
+    order = np.argsort(key, kind="stable")
+    keys = key[order]
     for s in (1.0, -1.0):
         v = p[b] - p[a]
         pred = (p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)).astype(np.float32)
         r2 = (0.45 * d) ** 2
-        reach = 0.45 * d * 1.001 + 1.0      # x-window that holds every pattern within the radius (float32 slack)
+        reach = 0.45 * d * 1.001 + 1.0      # half the square that holds every pattern within the radius (float32 slack)
         for lo in range(0, len(a), 2048):
             if deadline is not None and time.perf_counter() > deadline:
                 return np.zeros((0, 3), int)
             sl = slice(lo, lo + 2048)
-            px = pred[sl, 0].astype(np.float64)
-            first = np.searchsorted(xs, px - reach[sl], side="left")
-            last = np.searchsorted(xs, px + reach[sl], side="right")
+            px, py = pred[sl, 0].astype(np.float64), pred[sl, 1].astype(np.float64)
+            rs = reach[sl]
+            b_lo = np.floor((py - rs) / _BAND)
+            nb = (np.floor((py + rs) / _BAND) - b_lo).astype(np.int64) + 1     # bands the square touches
+            qb = np.repeat(np.arange(len(px)), nb)                             # (prediction, band) rows
+            bb = np.repeat(b_lo, nb) + (np.arange(nb.sum()) - np.repeat(np.cumsum(nb) - nb, nb))
+            first = np.searchsorted(keys, bb * span + (px[qb] - rs[qb] - x0), side="left")
+            last = np.searchsorted(keys, bb * span + (px[qb] + rs[qb] - x0), side="right")
             cnt = last - first
-            keep = cnt > 0
-            if not keep.any():
+            rows = np.nonzero(cnt > 0)[0]
+            if not len(rows):
                 continue
-            qi = np.nonzero(keep)[0]
-            cnt = cnt[qi]
-            starts = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-            q = np.repeat(qi, cnt)
-            j = order[np.repeat(first[qi], cnt) + (np.arange(cnt.sum()) - np.repeat(starts, cnt))]
+            cnt = cnt[rows]
+            q = np.repeat(qb[rows], cnt)                                       # prediction of each candidate
+            starts = np.cumsum(cnt) - cnt
+            j = order[np.repeat(first[rows], cnt) + (np.arange(cnt.sum()) - np.repeat(starts, cnt))]
+            # candidates grouped by prediction (rows are in prediction order): one segment per prediction
+            seg = np.concatenate([[0], np.nonzero(np.diff(q))[0] + 1])
+            qi = q[seg]
             dx = pred[sl][q, 0] - p32[j, 0]
             dy = pred[sl][q, 1] - p32[j, 1]
             d2 = dx ** 2 + dy ** 2
             d2[(j == a[sl][q]) | (j == b[sl][q])] = np.inf
-            best = np.minimum.reduceat(d2, starts)
-            c = np.minimum.reduceat(np.where(d2 == np.repeat(best, cnt), j, n), starts)   # first index on ties
+            best = np.minimum.reduceat(d2, seg)
+            seg_len = np.diff(np.concatenate([seg, [len(q)]]))
+            c = np.minimum.reduceat(np.where(d2 == np.repeat(best, seg_len), j, n), seg)   # smallest index on ties
             hit = best <= r2[sl][qi]
             found.append(np.stack([a[sl][qi][hit], b[sl][qi][hit], c[hit]], axis=1))
     tri = np.concatenate(found) if found else np.zeros((0, 3), int)
-    return np.unique(np.sort(tri, axis=1), axis=0)
+    tri = np.sort(tri, axis=1).astype(np.int64)
+    # unique rows through one int64 key each (np.unique(axis=0) sorts structured rows: 30 ms on a 60-code sheet)
+    u = np.unique((tri[:, 0] * n + tri[:, 1]) * n + tri[:, 2])
+    return np.stack([u // (n * n), (u // n) % n, u % n], axis=1)
 
 
 def _score(fp: FinderPatterns, tri: np.ndarray):

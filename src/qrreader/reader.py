@@ -137,7 +137,7 @@ class Reader:
                                   1e3 * (t3 - t0), len(frame.found) - codes0, frame.budget.used_calls - calls0))
         if not first:
             return None
-        s.finder_patterns, s.triplets = len(fp), len(triplets)
+        s.finder_patterns, s.triplets = len(fp), triplets.known
         left = ps.left_over()
         if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
@@ -166,42 +166,50 @@ class Reader:
             parts.append(fp)
         return dark, FinderPatterns.concat(parts), t
 
-    def _read_triplets(self, frame: Frame, ps: PassState, triplets: list) -> None:
+    def _read_triplets(self, frame: Frame, ps: PassState, triplets) -> None:
         """Each triplet's code, best first, until the failures or the budget run out. After the first
         failure, the triplets among the best _TIMING_RANK whose timing patterns count a valid size go first
         (a code's own finders have them between them, texture's rarely: high_version photos, docs/tuning.md);
         each is counted on its turn, and one that does not count waits for the end of that head."""
         o, found = self.options, frame.found
         found_before, failures = len(found), 0
-        head = min(len(triplets), _TIMING_RANK)
-        sizes = [UNCOUNTED] * head
-        order = list(range(len(triplets)))
-        ranking, deferred, pos = False, [], 0
-        while pos < len(order):
-            k = order[pos]
-            pos += 1
-            if k is None:                # the end of the ranked head: the triplets that did not count
-                order[pos:pos] = deferred
-                continue
+        sizes = {}                   # head index -> the size its timing patterns counted (None: none)
+        ranking, deferred = False, []
+        triplets.exclude = ps.used   # the reader skips those: not worth a gap test or a place among the kept
+
+        def order():
+            """Indices in reading order, without knowing how many there are: the head's deferred ones
+            after the head (or at the end); triplets is gap-tested only as far as this is read."""
+            k = 0
+            while True:
+                if k == _TIMING_RANK:
+                    yield from deferred
+                    deferred.clear()
+                try:
+                    triplets[k]
+                except IndexError:
+                    break
+                yield k
+                k += 1
+            yield from deferred
+
+        for k in order():
             t = triplets[k]
             if frame.budget.spent or failures >= o.max_failures + 2 * (len(found) - found_before) \
                     or frame.budget.past_deadline():
                 break   # a scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & ps.used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped)
-            if ranking and k < head and sizes[k] is UNCOUNTED:
+            if ranking and k < _TIMING_RANK and k not in sizes:
                 sizes[k] = timing_count(frame.grey, ps.fp, t, ps.scale)
                 if sizes[k] is None:
                     deferred.append(k)
                     continue
-            code = read_triplet(frame, ps.dark, ps.fp, t, ps.scale, sizes[k] if k < head else UNCOUNTED)
+            code = read_triplet(frame, ps.dark, ps.fp, t, ps.scale, sizes.get(k, UNCOUNTED))
             if code is None:
                 failures += 1
                 frame.stats.failures += 1
-                if failures == 1:
-                    ranking = True
-                    rest = order[pos:]
-                    order = order[:pos] + [j for j in rest if j < head] + [None] + [j for j in rest if j >= head]
+                ranking = True
                 continue
             if any(c.data == code.data and inside(c.corners, code.center) for c in found):
                 continue

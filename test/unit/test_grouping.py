@@ -1,0 +1,78 @@
+"""Stage 4 on a dense sheet: the lazily gap-tested triplets are those an eager test of every candidate keeps."""
+import numpy as np
+import pytest
+
+from qrreader.finders import find_patterns
+from qrreader.grouping import EXHAUSTIVE, Triplets, _legs_cross_gap, _predicted_triples, find_triplets
+from qrreader.scan import scan
+from qrreader.threshold import threshold
+
+from conftest import render
+
+
+@pytest.fixture(scope="module")
+def sheet():
+    """8 x 5 codes of 3 px modules side by side, 8 modules of quiet zone between them (a lots-like sheet)."""
+    tiles = [render(f"sheet {i:02d}", scale=3, border=4) for i in range(40)]
+    side = max(t.shape[0] for t in tiles)
+    frame = np.full((5 * side + 40, 8 * side + 40), 255, np.uint8)
+    for i, t in enumerate(tiles):
+        y, x = 20 + (i // 8) * side, 20 + (i % 8) * side
+        frame[y:y + t.shape[0], x:x + t.shape[1]] = t
+    dark = threshold(frame, 33, 10)
+    fp = find_patterns(*scan(dark))
+    assert np.count_nonzero(fp.pol == 0) > EXHAUSTIVE          # the predicted-triples path
+    return dark, fp
+
+
+def test_lazy_gap_test_keeps_what_an_eager_one_keeps(sheet):
+    dark, fp = sheet
+    every = list(find_triplets(fp, 10 ** 6))                    # scored, sorted, no gap test
+    assert len(every) > 2 * Triplets.CHUNK
+    tl, tr, bl = (np.array([getattr(t, f) for t in every]) for f in ("tl", "tr", "bl"))
+    eager = [t for t, bad in zip(every, _legs_cross_gap(dark, fp, tl, tr, bl)) if not bad]
+    for limit in (5, 100):
+        lazy = find_triplets(fp, limit, dark)
+        assert list(lazy) == eager[:limit]
+        assert len(lazy) == len(eager[:limit])
+
+
+def test_only_what_is_read_is_gap_tested(sheet):
+    dark, fp = sheet
+    lazy = find_triplets(fp, 100, dark)
+    first = lazy[0]
+    assert lazy.tested == Triplets.CHUNK and first == list(find_triplets(fp, 100, dark))[0]
+    with pytest.raises(IndexError):
+        find_triplets(fp, 3, dark)[3]
+
+
+def _nearest_third_by_brute_force(fp, idx):
+    """_predicted_triples' definition, measured against every pattern (float32 distances, as there)."""
+    p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
+    m = fp.module[idx]
+    n = len(idx)
+    p32 = p.astype(np.float32)
+    out = set()
+    for a in range(n):
+        for b in range(n):
+            d = np.hypot(*(p[b] - p[a]))
+            mm = 0.5 * (m[a] + m[b])
+            if a == b or not (10 * mm <= d <= 200 * mm) or max(m[a], m[b]) > 2.5 * min(m[a], m[b]):
+                continue
+            v = p[b] - p[a]
+            for s in (1.0, -1.0):
+                pred = (p[a] + s * np.array([-v[1], v[0]])).astype(np.float32)
+                d2 = (pred[0] - p32[:, 0]) ** 2 + (pred[1] - p32[:, 1]) ** 2
+                d2[[a, b]] = np.inf
+                c = int(np.argmin(d2))                      # the first of the nearest
+                if d2[c] <= (0.45 * d) ** 2:
+                    out.add(tuple(sorted((a, b, c))))
+    return np.array(sorted(out), np.int64).reshape(-1, 3)
+
+
+def test_predicted_triples_are_the_nearest_thirds_of_all_patterns(sheet):
+    _, fp = sheet
+    idx = np.nonzero(fp.pol == 0)[0]
+    got = _predicted_triples(fp, idx)
+    want = _nearest_third_by_brute_force(fp, idx)
+    assert len(want) > 100 and np.array_equal(got, want)
