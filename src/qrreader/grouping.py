@@ -32,16 +32,17 @@ class Triplet:
 
 
 def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None,
-                  deadline: float | None = None) -> "Triplets":
+                  deadline: float | None = None, nearest=None) -> "Triplets":
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
     two codes are dropped (see _legs_cross_gap), a chunk at a time as the sequence is read (Triplets);
-    past `deadline` (time.perf_counter()) no more are tested (a sheet of 60 codes gap-tests 18,000 triplets)."""
+    past `deadline` (time.perf_counter()) no more are tested (a sheet of 60 codes gap-tests 18,000 triplets).
+    nearest: the backend's nearest_thirds (default NumPy's), for scenes of more than EXHAUSTIVE patterns."""
     parts = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
         if len(idx) < 3:
             continue
-        tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx, deadline)
+        tri = _all_triples(len(idx)) if len(idx) <= EXHAUSTIVE else _predicted_triples(fp, idx, deadline, nearest)
         if deadline is not None and time.perf_counter() > deadline:
             return Triplets.empty()                            # no time left to read one anyway
         if len(tri):
@@ -184,15 +185,67 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
     return bad
 
 
-_BAND = 64.0   # px: patterns are searched in horizontal bands this tall, sorted by x within each
+_BAND = 64.0   # px: nearest_thirds searches patterns in horizontal bands this tall, sorted by x within each
+_CHUNK = 8192  # predictions per nearest_thirds call (a deadline is checked between them)
 
 
-def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | None = None) -> np.ndarray:
+def nearest_thirds(points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray,
+                   reach: np.ndarray):
+    """For each prediction pred[i] (float32 (P, 2)): the nearest of points (float32 (n, 2)) other than a[i]
+    and b[i], the smallest index on ties, with its squared distance as float32 arithmetic gives it
+    ((px - x)^2 + (py - y)^2, as kernels/grouping.cl computes it). Exact where that point lies within
+    reach[i] (float64) in x and y; where none does, the distance is larger than reach[i]^2 (index: any).
+    NumPy: only the points in that square are measured, found by x in each _BAND-tall band it touches."""
+    n = len(points)
+    best = np.full(len(pred), np.inf, np.float32)
+    idx = np.full(len(pred), n, np.int64)
+    if n == 0 or len(pred) == 0:
+        return best, idx
+    # one sorted key per point: its band, then x (exact in float64: bands are integers, x a float32)
+    xs64 = points[:, 0].astype(np.float64)
+    band = np.floor(points[:, 1].astype(np.float64) / _BAND)
+    r_max = float(reach.max())
+    x0 = float(xs64.min()) - r_max - 8
+    span = float(xs64.max()) - x0 + r_max + 8
+    key = band * span + (xs64 - x0)
+    order = np.argsort(key, kind="stable")
+    keys = key[order]
+    px, py = pred[:, 0].astype(np.float64), pred[:, 1].astype(np.float64)
+    b_lo = np.floor((py - reach) / _BAND)
+    nb = (np.floor((py + reach) / _BAND) - b_lo).astype(np.int64) + 1        # bands the square touches
+    qb = np.repeat(np.arange(len(pred)), nb)                                   # (prediction, band) rows
+    bb = np.repeat(b_lo, nb) + (np.arange(nb.sum()) - np.repeat(np.cumsum(nb) - nb, nb))
+    first = np.searchsorted(keys, bb * span + (px[qb] - reach[qb] - x0), side="left")
+    last = np.searchsorted(keys, bb * span + (px[qb] + reach[qb] - x0), side="right")
+    cnt = last - first
+    rows = np.nonzero(cnt > 0)[0]
+    if not len(rows):
+        return best, idx
+    cnt = cnt[rows]
+    q = np.repeat(qb[rows], cnt)                                               # prediction of each candidate
+    starts = np.cumsum(cnt) - cnt
+    j = order[np.repeat(first[rows], cnt) + (np.arange(cnt.sum()) - np.repeat(starts, cnt))]
+    # candidates grouped by prediction (rows come in prediction order): one segment each
+    seg = np.concatenate([[0], np.nonzero(np.diff(q))[0] + 1])
+    qi = q[seg]
+    dx = pred[q, 0] - points[j, 0]
+    dy = pred[q, 1] - points[j, 1]
+    d2 = dx * dx + dy * dy
+    d2[(j == a[q]) | (j == b[q])] = np.inf
+    m = np.minimum.reduceat(d2, seg)
+    seg_len = np.diff(np.concatenate([seg, [len(q)]]))
+    best[qi] = m
+    idx[qi] = np.minimum.reduceat(np.where(d2 == np.repeat(m, seg_len), j, n), seg)   # smallest index on ties
+    return best, idx
+
+
+def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | None = None,
+                       nearest=None) -> np.ndarray:
     """Dense scenes (dozens of codes): instead of all n^3 triples, for every ordered pair (corner a,
     leg b) of plausible length, look for a third pattern near a + (b - a) turned by +-90 degrees: the
-    nearest pattern (the smallest index on ties), when within 0.45 of the leg. Only the patterns in the
-    square around the prediction that holds that circle are measured, found by x within each _BAND-tall
-    row band that the square touches (the same triples as measuring all n: test_grouping.py)."""
+    nearest pattern (the smallest index on ties), when within 0.45 of the leg. `nearest`: the backend's
+    nearest_thirds (NumPy's or the OpenCL kernel's: the same triples, test_grouping.py)."""
+    nearest = nearest or nearest_thirds
     p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
     m = fp.module[idx]
     n = len(idx)
@@ -201,52 +254,20 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | No
     mm = 0.5 * (m[a] + m[b])
     ok = (d >= 10 * mm) & (d <= 200 * mm) & (np.maximum(m[a], m[b]) <= 2.5 * np.minimum(m[a], m[b]))
     a, b, d = a[ok], b[ok], d[ok]
-    found = []
     p32 = p.astype(np.float32)
-    # one sorted key per pattern: its band, then x (exact in float64: bands are integers, x a float32)
-    band = np.floor(p32[:, 1].astype(np.float64) / _BAND)
-    span = float(p32[:, 0].max()) - float(p32[:, 0].min()) + 4 * float(d.max(initial=0)) + 16
-    x0 = float(p32[:, 0].min()) - 2 * float(d.max(initial=0)) - 8
-    key = band * span + (p32[:, 0].astype(np.float64) - x0)
-    order = np.argsort(key, kind="stable")
-    keys = key[order]
+    r2 = (0.45 * d) ** 2
+    reach = 0.45 * d * 1.001 + 1.0      # half the square that holds every pattern within the radius (float32 slack)
+    v = p[b] - p[a]
+    found = []
     for s in (1.0, -1.0):
-        v = p[b] - p[a]
         pred = (p[a] + s * np.stack([-v[:, 1], v[:, 0]], axis=1)).astype(np.float32)
-        r2 = (0.45 * d) ** 2
-        reach = 0.45 * d * 1.001 + 1.0      # half the square that holds every pattern within the radius (float32 slack)
-        for lo in range(0, len(a), 2048):
+        for lo in range(0, len(a), _CHUNK):
             if deadline is not None and time.perf_counter() > deadline:
                 return np.zeros((0, 3), int)
-            sl = slice(lo, lo + 2048)
-            px, py = pred[sl, 0].astype(np.float64), pred[sl, 1].astype(np.float64)
-            rs = reach[sl]
-            b_lo = np.floor((py - rs) / _BAND)
-            nb = (np.floor((py + rs) / _BAND) - b_lo).astype(np.int64) + 1     # bands the square touches
-            qb = np.repeat(np.arange(len(px)), nb)                             # (prediction, band) rows
-            bb = np.repeat(b_lo, nb) + (np.arange(nb.sum()) - np.repeat(np.cumsum(nb) - nb, nb))
-            first = np.searchsorted(keys, bb * span + (px[qb] - rs[qb] - x0), side="left")
-            last = np.searchsorted(keys, bb * span + (px[qb] + rs[qb] - x0), side="right")
-            cnt = last - first
-            rows = np.nonzero(cnt > 0)[0]
-            if not len(rows):
-                continue
-            cnt = cnt[rows]
-            q = np.repeat(qb[rows], cnt)                                       # prediction of each candidate
-            starts = np.cumsum(cnt) - cnt
-            j = order[np.repeat(first[rows], cnt) + (np.arange(cnt.sum()) - np.repeat(starts, cnt))]
-            # candidates grouped by prediction (rows are in prediction order): one segment per prediction
-            seg = np.concatenate([[0], np.nonzero(np.diff(q))[0] + 1])
-            qi = q[seg]
-            dx = pred[sl][q, 0] - p32[j, 0]
-            dy = pred[sl][q, 1] - p32[j, 1]
-            d2 = dx ** 2 + dy ** 2
-            d2[(j == a[sl][q]) | (j == b[sl][q])] = np.inf
-            best = np.minimum.reduceat(d2, seg)
-            seg_len = np.diff(np.concatenate([seg, [len(q)]]))
-            c = np.minimum.reduceat(np.where(d2 == np.repeat(best, seg_len), j, n), seg)   # smallest index on ties
-            hit = best <= r2[sl][qi]
-            found.append(np.stack([a[sl][qi][hit], b[sl][qi][hit], c[hit]], axis=1))
+            sl = slice(lo, lo + _CHUNK)
+            best, c = nearest(p32, pred[sl], a[sl], b[sl], reach[sl])
+            hit = best <= r2[sl]
+            found.append(np.stack([a[sl][hit], b[sl][hit], c[hit]], axis=1))
     tri = np.concatenate(found) if found else np.zeros((0, 3), int)
     tri = np.sort(tri, axis=1).astype(np.int64)
     # unique rows through one int64 key each (np.unique(axis=0) sorts structured rows: 30 ms on a 60-code sheet)

@@ -63,6 +63,9 @@ class Reader:
         o = self.options
         return self._backend.threshold_scan(grey, window, c, o.tol_module, o.tol_centre, o.max_hits_per_line)
 
+    def _nearest_thirds(self, points, pred, a, b, reach):
+        return self._backend.nearest_thirds(points, pred, a, b, reach)
+
     def detect(self, image) -> List[Quad]:
         """Every located code candidate that decode() tries (decoded or not), in the order tried: for
         evaluating the detector alone. After decode(), the same list is in `last_candidates`."""
@@ -121,7 +124,7 @@ class Reader:
                 inside_ |= inside_many(code.corners, c)
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
-        triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline)
+        triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds)
         t2 = time.perf_counter()
         self._read_triplets(frame, ps, triplets)
         if not frame.budget.spent and self.options.lost_finders:

@@ -55,7 +55,9 @@ def test_no_opencl_at_all_falls_back_to_numpy_with_one_warning():
 
 def test_program_that_fails_to_build_falls_back(tmp_path):
     (tmp_path / "threshold.cl").write_text((ROOT / "test" / "data" / "broken_kernels" / "threshold.cl").read_text())
-    (tmp_path / "finder_scan.cl").write_text((ROOT / "kernels" / "finder_scan.cl").read_text())
+    for f in (ROOT / "kernels").glob("*.cl"):
+        if f.name != "threshold.cl":
+            (tmp_path / f.name).write_text(f.read_text())
     out, err = probe(env={"QRREADER_KERNEL_DIR": str(tmp_path)})
     assert "BACKEND numpy" in out and "fallback works" in out and "OPENCL BackendError" in out
     assert "failed to build" in err

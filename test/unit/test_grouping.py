@@ -76,3 +76,26 @@ def test_predicted_triples_are_the_nearest_thirds_of_all_patterns(sheet):
     got = _predicted_triples(fp, idx)
     want = _nearest_third_by_brute_force(fp, idx)
     assert len(want) > 100 and np.array_equal(got, want)
+
+
+def test_opencl_nearest_thirds_give_the_same_triples(sheet):
+    """The kernel measures every pattern, NumPy only those in the square: the same triples, and the same
+    nearest pattern wherever one lies within the square (ties included: repeated points)."""
+    from qrreader.backends import NumpyBackend, OpenCLBackend
+    _, fp = sheet
+    idx = np.nonzero(fp.pol == 0)[0]
+    ocl = OpenCLBackend()
+    assert np.array_equal(_predicted_triples(fp, idx, nearest=ocl.nearest_thirds), _predicted_triples(fp, idx))
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 300, (200, 2)).astype(np.float32)
+    pts[100:150] = pts[:50]                                     # exact ties: the smaller index wins
+    pred = np.concatenate([pts[:50], rng.uniform(-20, 320, (5000, 2)).astype(np.float32)])
+    a = rng.integers(0, 200, len(pred))
+    b = rng.integers(0, 200, len(pred))
+    reach = rng.uniform(1, 60, len(pred))
+    want_d, want_i = NumpyBackend.nearest_thirds(pts, pred, a, b, reach)
+    got_d, got_i = ocl.nearest_thirds(pts, pred, a, b, reach)
+    near = want_d <= reach.astype(np.float32) ** 2 * 0.999     # within reach, where NumPy is exact
+    assert near.sum() > 1000
+    assert np.array_equal(got_d[near], want_d[near]) and np.array_equal(got_i[near], want_i[near])
+    assert np.all(got_d <= want_d)                              # elsewhere the kernel's is the true nearest

@@ -1,4 +1,4 @@
-"""Stages 1-2 (threshold, finder line scan) behind one protocol, and the one place that picks a backend.
+"""Stages 1-2 (threshold, finder line scan) and stage 4's nearest-pattern search behind one protocol, and the one place that picks a backend.
 
     >>> from qrreader.backends import open_backend
     >>> be = open_backend("auto")          # "auto" | "opencl" | "numpy"; device: see devices.select_device
@@ -45,6 +45,11 @@ class Backend(Protocol):
         """grey HxW uint8 -> (dark HxW uint8 0/1, row Hits, column Hits); BackendError when it cannot run."""
         ...
 
+    def nearest_thirds(self, points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray,
+                       reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stage 4 in dense scenes: grouping.nearest_thirds (its contract, the same answers on every backend)."""
+        ...
+
 
 class AutoBackend:
     """backend="auto" once OpenCL opened: OpenCL until a call raises BackendError, then one warning and
@@ -76,6 +81,16 @@ class AutoBackend:
             log.warning("qrreader: OpenCL failed during a frame (%s); falling back to the NumPy backend", exc)
             self.active = NumpyBackend()
             return self.active.threshold_scan(*args)
+
+    def nearest_thirds(self, points, pred, a, b, reach):
+        try:
+            return self.active.nearest_thirds(points, pred, a, b, reach)
+        except BackendError as exc:
+            if isinstance(self.active, NumpyBackend):
+                raise
+            log.warning("qrreader: OpenCL failed during a frame (%s); falling back to the NumPy backend", exc)
+            self.active = NumpyBackend()
+            return self.active.nearest_thirds(points, pred, a, b, reach)
 
     def __getattr__(self, attr):
         if attr == "active":            # not set yet (copy, pickle): no recursion

@@ -1,4 +1,4 @@
-"""Where the OpenCL sources (threshold.cl, finder_scan.cl) are found: the first folder holding both of
+"""Where the OpenCL sources (threshold.cl, finder_scan.cl, grouping.cl) are found: the first folder holding all of
 
 1. $QRREADER_KERNEL_DIR, when set (tests point it at a broken program; a relocated install),
 2. the source tree's kernels/ (a checkout, the .venv's editable install, catkin's devel space),
@@ -17,7 +17,7 @@ from pathlib import Path
 from ..errors import BackendError
 
 KERNEL_DIR_ENV = "QRREADER_KERNEL_DIR"
-KERNEL_FILES = ("threshold.cl", "finder_scan.cl")
+KERNEL_FILES = ("threshold.cl", "finder_scan.cl", "grouping.cl")
 
 
 def kernel_dirs() -> list[Path]:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import time
 
+from ..grouping import nearest_thirds
 from ..scan import scan
 from ..threshold import threshold
 
@@ -13,6 +14,8 @@ class NumpyBackend:
 
     name = "numpy"
     device_name = None
+
+    nearest_thirds = staticmethod(nearest_thirds)   # stage 4's search in dense scenes (kernels/grouping.cl)
 
     def __init__(self):
         self.last_timing: dict = {}

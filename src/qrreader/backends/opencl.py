@@ -86,6 +86,7 @@ class OpenCLBackend:
         # CPU layout: the input frame and the returned dark image are wrapped as USE_HOST_PTR buffers
         self.zero_copy_input = self.zero_copy_output = layout == "cpu"
         self._k_scan = self.program.finder_scan
+        self._k_nearest = self.program.nearest_thirds
         self._sets: OrderedDict = OrderedDict()     # (h, w) -> _FrameBuffers
         self.last_timing: dict = {}
 
@@ -210,6 +211,42 @@ class OpenCLBackend:
             raise
         except Exception as exc:
             raise BackendError(f"OpenCL run failed on {self.device_name}: {exc}") from exc
+
+    def nearest_thirds(self, points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray, reach: np.ndarray):
+        """grouping.nearest_thirds on the device (kernels/grouping.cl): every pattern measured, so the answer
+        is exact for every prediction (reach is NumPy's search window, not needed here)."""
+        try:
+            return self._nearest_thirds(points, pred, a, b)
+        except BackendError:
+            raise
+        except Exception as exc:
+            raise BackendError(f"OpenCL run failed on {self.device_name}: {exc}") from exc
+
+    def _nearest_thirds(self, points, pred, a, b):
+        cl = self._cl
+        m, n = len(pred), len(points)
+        best = np.full(m, np.inf, np.float32)
+        idx = np.full(m, n, np.int32)
+        if m and n:
+            mf = cl.mem_flags
+            m8 = -(-m // 8) * 8                               # 8 predictions a work-item (kernels/grouping.cl)
+            cols = np.zeros((4, m8), np.float32)
+            cols[0, :m], cols[1, :m] = pred[:, 0], pred[:, 1]
+            ex = np.zeros((2, m8), np.int32)
+            ex[0, :m], ex[1, :m] = a, b
+            ins = [np.ascontiguousarray(points, np.float32), cols[0], cols[1], ex[0], ex[1]]
+            d_pts, d_x, d_y, d_a, d_b = (cl.Buffer(self.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=x) for x in ins)
+            out_best = np.empty(m8, np.float32)
+            out_idx = np.empty(m8, np.int32)
+            d_best = cl.Buffer(self.ctx, mf.WRITE_ONLY, out_best.nbytes)
+            d_idx = cl.Buffer(self.ctx, mf.WRITE_ONLY, out_idx.nbytes)
+            groups = m8 // 8
+            self._k_nearest(self.queue, (groups,), None, d_pts, np.int32(n), d_x, d_y, d_a, d_b,
+                            np.int32(m8), d_best, d_idx)
+            cl.enqueue_copy(self.queue, out_best, d_best)
+            cl.enqueue_copy(self.queue, out_idx, d_idx, is_blocking=True)
+            best, idx = out_best[:m], out_idx[:m]
+        return best, idx.astype(np.int64)
 
     def _threshold_scan(self, grey, window, c, tol1, tolc, max_hits):
         cl = self._cl
