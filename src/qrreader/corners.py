@@ -122,6 +122,8 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
 
 
 _RING_STEPS = np.linspace(2.6, 3.4, 9)    # modules out from the centre where the ring's seed is looked for
+_DIAG = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+_NO_PIXEL = np.iinfo(np.int64).max
 
 
 def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
@@ -164,20 +166,19 @@ def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     # suffice; ties go to the first in raster order, as over all pixels
     pts = c + np.array([x0 + 0.5, y0 + 0.5])
     raster = c[:, 1].astype(np.int64) * roi.shape[1] + c[:, 0]
-    diag = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
-    dirs = diag[:, 0:1] * uh[None, :] + diag[:, 1:2] * vh[None, :]            # (4, 2)
+    dirs = _DIAG[:, 0:1] * uh[None, :] + _DIAG[:, 1:2] * vh[None, :]          # (4, 2)
     proj = pts[:, 0:1] * dirs[None, :, 0] + pts[:, 1:2] * dirs[None, :, 1]   # (n, 4)
-    k = np.argmin(np.where(proj == proj.max(axis=0), raster[:, None], np.iinfo(np.int64).max), axis=0)
+    k = np.argmin(np.where(proj == proj.max(axis=0), raster[:, None], _NO_PIXEL), axis=0)
     rough = pts[k] + 0.5 * np.sign(dirs)     # the extreme pixel's centre is half a pixel inside
     # refine: a straight line through the ring's outer boundary along each side (its middle part, between
     # the rough corners); the corners are where adjacent sides meet: sub-pixel, and true to the finder's
     # own edges under perspective and rotation
-    seg = np.roll(rough, -1, axis=0) - rough          # top (TL-TR), right (TR-BR), bottom (BR-BL), left
+    seg = rough[[1, 2, 3, 0]] - rough                 # top (TL-TR), right (TR-BR), bottom (BR-BL), left
     length = np.hypot(seg[:, 0], seg[:, 1])
     if length.min() < 3:
         return list(rough), None
     tan = seg / length[:, None]
-    nrm = np.stack([tan[:, 1], -tan[:, 0]], axis=1)   # outward for the clockwise order TL, TR, BR, BL
+    nrm = tan[:, ::-1] * np.array([1.0, -1.0])       # (tan_y, -tan_x): outward for the clockwise order TL, TR, BR, BL
     rel = pts[None, :, :] - rough[:, None, :]          # (4, n, 2)
     t = np.matmul(rel, tan[:, :, None])[..., 0]
     dist = np.abs(np.matmul(rel, nrm[:, :, None])[..., 0])
