@@ -8,6 +8,12 @@ machine's speed drifts).
 The other tree's src/qrreader is imported as `qrreader_old` (its imports are relative; its kernels/ is
 copied as in a source tree). Frames: bench/synth.py's generated robot frames with 0, 1 and 5 codes per size. Prints
 per frame the best and median wall time of each tree and new/old ratios of both.
+
+    python -m bench.ab --old /tmp/old --photos ../shared/data --set boofcv_qr_v3_dev --fit 1920x1080 \
+        --reader effort=balanced,deadline_ms=90
+
+--photos: every photo of the set, fitted as bench/front.py fits it, read once by each tree in turn (who goes
+first alternates): codes reported and time per photo (median, p90, p99, max, sum) per tree, and new/old ratios.
 """
 from __future__ import annotations
 
@@ -44,10 +50,17 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="1920x1080,3840x2160")
     ap.add_argument("--codes", default="0,1,5")
     ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--photos", type=Path, help="folder holding the sets: A/B on real photos instead")
+    ap.add_argument("--set", default="boofcv_qr_v3_dev")
+    ap.add_argument("--fit", default="1920x1080", help="camera size the photos are fitted to ('native': none)")
+    ap.add_argument("--reader", default="", help="KEY=VALUE,... for both trees' Reader (effort=balanced,...)")
     args = ap.parse_args(argv)
     import qrreader
     old = load_old(args.old)
-    readers = {"new": qrreader.Reader(backend=args.backend), "old": old.Reader(backend=args.backend)}
+    kw = dict(backend=args.backend, **_keywords(args.reader))
+    readers = {"new": qrreader.Reader(**kw), "old": old.Reader(**kw)}
+    if args.photos:
+        return photos(args, readers)
     frames = []
     for size in args.sizes.split(","):
         w, h = (int(v) for v in size.split("x"))
@@ -69,6 +82,46 @@ def main(argv=None) -> int:
         a, b = np.array(times[(name, "new")]), np.array(times[(name, "old")])
         print(f"| {name} | {a.min():.1f} / {np.median(a):.1f} | {b.min():.1f} / {np.median(b):.1f} | "
               f"{a.min() / b.min():.2f} | {np.median(a) / np.median(b):.2f} |")
+    return 0
+
+
+def _keywords(text: str) -> dict:
+    out = {}
+    for kv in filter(None, text.split(",")):
+        k, v = kv.split("=", 1)
+        for conv in (int, float):
+            try:
+                v = conv(v)
+                break
+            except ValueError:
+                pass
+        out[k] = v
+    return out
+
+
+def photos(args, readers) -> int:
+    from bench import datasets
+    sets = datasets.load_sets([args.photos], [args.set], "auto", lambda *a: None)
+    items = [it for ds in sets for it in ds.items if it.targeted]
+    size = datasets.parse_size(args.fit)
+    ms = {tree: [] for tree in readers}
+    codes = {tree: 0 for tree in readers}
+    for k, it in enumerate(items):
+        img = np.ascontiguousarray(datasets.fit(datasets.load_grey(it.path), size)[0])
+        for tree, r in (list(readers.items())[::-1] if k % 2 else readers.items()):
+            t0 = time.perf_counter()
+            codes[tree] += len(r.decode(img))
+            ms[tree].append(1e3 * (time.perf_counter() - t0))
+    print(f"{len(items)} photos of {args.set}, fitted to {args.fit}, Reader({args.reader or ''})")
+    print("| tree | codes reported | median ms | p90 ms | p99 ms | max ms | sum s |")
+    print("|---|---|---|---|---|---|---|")
+    stats = {}
+    for tree in readers:
+        a = np.array(ms[tree])
+        stats[tree] = [np.median(a), np.percentile(a, 90), np.percentile(a, 99), a.max(), a.sum() / 1e3]
+        print(f"| {tree} | {codes[tree]} | " + " | ".join(f"{v:.1f}" if i < 4 else f"{v:.2f}"
+                                                       for i, v in enumerate(stats[tree])) + " |")
+    print("| new/old | | " + " | ".join(f"{a / b:.2f}" for a, b in zip(stats["new"], stats["old"])) + " |")
     return 0
 
 

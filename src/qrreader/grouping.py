@@ -144,45 +144,52 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
     more: three lines along the leg, at module rows 3.5, 5 and 6.5 (timing pattern side), sampled
     between the two finder patterns; a band where all three are light. Inside a code the data and the
     timing pattern break such runs; between two codes of a dense sheet the quiet zones do not. This
-    keeps the grid of a sheet of codes from forming right-angled triplets across neighbours."""
-    h, w = dark.shape
-    flat = dark.ravel()
-    n = len(tl)
+    keeps the grid of a sheet of codes from forming right-angled triplets across neighbours. The second
+    leg is sampled only where the first has no band (each row's figures are its own: the same answers)."""
     p = np.stack([fp.x, fp.y], axis=1)
     m = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
-    pol = fp.pol[tl].astype(np.uint8)[:, None]
-    bad = np.zeros(n, bool)
+    pol = fp.pol[tl].astype(np.uint8)
+    bad = _leg_crosses_gap(dark, p[tl], p[tr], p[bl], m, pol, samples)
+    rest = np.nonzero(~bad)[0]
+    bad[rest] = _leg_crosses_gap(dark, p[tl[rest]], p[bl[rest]], p[tr[rest]], m[rest], pol[rest], samples)
+    return bad
+
+
+def _leg_crosses_gap(dark, a, b, c, m, pol, samples):
+    """_legs_cross_gap for one leg a -> b of each row (c: the third pattern, on the code's side)."""
+    h, w = dark.shape
+    flat = dark.ravel()
+    n = len(a)
     k = np.arange(samples)
     frac = (k + 0.5)[None, :] / samples
-    for a_i, b_i, c_i in ((tl, tr, bl), (tl, bl, tr)):
-        a, b, c = p[a_i], p[b_i], p[c_i]
-        leg = b - a
-        length = np.hypot(leg[:, 0], leg[:, 1])
-        mods = length / np.maximum(m, 1e-6)                       # modules between the centres
-        t_dir = leg / np.maximum(length, 1e-6)[:, None]
-        nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
-        side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
-        s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
-        s = s0[:, None] + (1 - 2 * s0)[:, None] * frac
-        # x and y apart, the along-leg part once for the three lines (3.4x faster, the same samples)
-        bx = a[:, 0:1] + s * leg[:, 0:1]
-        by = a[:, 1:2] + s * leg[:, 1:2]
-        empty = np.ones((n, samples), bool)
-        for off in (0.0, 1.5, 3.0):
-            o = side * nrm * (off * m)[:, None]
-            xi = (bx + o[:, 0:1]).astype(np.int64)
-            yi = (by + o[:, 1:2]).astype(np.int64)
-            np.clip(xi, 0, w - 1, out=xi)
-            np.clip(yi, 0, h - 1, out=yi)
-            yi *= w
-            yi += xi
-            empty &= flat[yi] == pol
-        # longest run of empty samples: distance to the last non-empty sample, at its largest
-        last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
-        run = (k[None, :] - last).max(axis=1)
-        run_mod = run * (1 - 2 * s0) * mods / samples
-        bad |= run_mod >= GAP_MODULES
-    return bad
+    leg = b - a
+    length = np.hypot(leg[:, 0], leg[:, 1])
+    mods = length / np.maximum(m, 1e-6)                       # modules between the centres
+    t_dir = leg / np.maximum(length, 1e-6)[:, None]
+    nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
+    side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
+    s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
+    s = s0[:, None] + (1 - 2 * s0)[:, None] * frac
+    # x and y apart, the along-leg part once for the three lines (3.4x faster, the same samples)
+    bx = a[:, 0:1] + s * leg[:, 0:1]
+    by = a[:, 1:2] + s * leg[:, 1:2]
+    empty = np.ones((n, samples), bool)
+    for off in (0.0, 1.5, 3.0):
+        o = side * nrm * (off * m)[:, None]
+        xi = (bx + o[:, 0:1]).astype(np.int64)
+        yi = (by + o[:, 1:2]).astype(np.int64)
+        np.clip(xi, 0, w - 1, out=xi)
+        np.clip(yi, 0, h - 1, out=yi)
+        yi *= w
+        yi += xi
+        empty &= flat[yi] == pol[:, None]
+    return _longest_run(empty, k) * (1 - 2 * s0) * mods / samples >= GAP_MODULES
+
+
+def _longest_run(empty: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Longest run of True in each row: distance to the last False sample before it, at its largest."""
+    last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
+    return (k[None, :] - last).max(axis=1)
 
 
 _BAND = 64.0   # px: nearest_thirds searches patterns in horizontal bands this tall, sorted by x within each
