@@ -13,8 +13,8 @@ max_rate: 0.0               # [Hz] read at most this many frames per second; the
 
 # Detector (qrreader.Reader)
 effort: "balanced"          # how much work a frame gets (qrreader.options.EFFORTS): fast (the first pass
-                            # alone, a small ZBar budget), balanced (no lost-finder search, half the
-                            # budget), thorough (every pass)
+                            # alone, a small ZBar budget), balanced (no lost-finder search, half the ZBar
+                            # calls and pixels), thorough (every pass)
 deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
                             # the frame is published with what it read (counted as cut short); 0 = none
 backend: "auto"             # auto (OpenCL when a device works, else NumPy), opencl, numpy

@@ -23,7 +23,8 @@ from .threshold import check_window
 # A time bound is deadline_ms, apart (the node sets one). Measured: README, "How fast it reads"; bench/front.py.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "faint_when_empty": False, "zbar_budget": 30, "max_failures": 6},
+    "balanced": {"lost_finders": False, "faint_when_empty": False, "zbar_budget": 30, "zbar_pixels": 2_000_000,
+                 "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
              "max_failures": 4, "zbar_budget": 12},
 }

@@ -62,3 +62,19 @@ def test_without_a_deadline_a_frame_is_never_cut_short():
     r = qrreader.Reader(backend="numpy")
     r.decode(render("no deadline", scale=4))
     assert not r.last_stats.cut_short and r.last_stats.codes == 1
+
+
+def test_balanced_spends_at_most_half_of_thoroughs_zbar_pixels_on_texture(monkeypatch):
+    """Counted with ZBar stubbed out (nothing decodes in this photo): balanced's 2 Mpx a pass (docs/tuning.md)
+    bounds the crops that made its slowest dev photos at 1080p (0-code high_version frames, 4-6 Mpx)."""
+    from qrreader import zbar
+    from qrreader.cli import load_image
+    pixels = []
+    monkeypatch.setattr(zbar.ZBar, "_scan", lambda self, scanner, crop: pixels.append(crop.size) or [])
+    img = 255 - load_image(ROOT / "test" / "data" / "falsepositives" / "falsepositives-2_01.webp")
+    spent = {}
+    for effort in ("thorough", "balanced"):
+        pixels.clear()
+        assert qrreader.Reader(backend="numpy", effort=effort).decode(img) == []
+        spent[effort] = sum(pixels)
+    assert spent["balanced"] <= 0.6 * spent["thorough"] and spent["balanced"] <= 4_000_000, spent

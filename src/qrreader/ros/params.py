@@ -40,7 +40,7 @@ TABLE = [
     P("max_rate", 0.0, "input", "Hz", "read at most this many frames per second; the others are skipped "
       "in the callback and counted (`frames skipped (max_rate)`); 0 = every frame", rc=2, lo=0.0, hi=1000.0),
     P("effort", "balanced", "detector", "-", "how much work a frame gets (qrreader.options.EFFORTS): `fast` "
-      "(the first pass alone, a small ZBar budget), `balanced` (no lost-finder search, half the budget), "
+      "(the first pass alone, a small ZBar budget), `balanced` (no lost-finder search, half the ZBar calls and pixels), "
       "`thorough` (every pass)",
       rc=1, reader=True, choices=(("fast", "the first pass alone"), ("balanced", "no lost-finder search"),
                                   ("thorough", "every pass"))),
