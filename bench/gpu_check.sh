@@ -147,6 +147,20 @@ for pname, dname, dtype, dev in devs:
                     print(f"!! MISMATCH {sel} [{layout}] {name} window={window} c={c}: dark "
                           f"{np.array_equal(d1, d2)} rows {len(r1)}/{len(r2)} cols {len(c1)}/{len(c2)}")
         print(f"== {sel} [{layout}]: bit-identical to NumPy: {'yes' if not bad else f'NO ({bad} mismatches)'}")
+        # stage 4's nearest-pattern kernel (kernels/grouping.cl): the same nearest wherever NumPy's search is exact
+        pts = rng.uniform(0, 1900, (300, 2)).astype(np.float32)
+        pts[200:250] = pts[:50]                              # exact ties: the smaller index wins
+        pred = np.concatenate([pts[:50], rng.uniform(-50, 1950, (70000, 2)).astype(np.float32)])
+        ea, eb = rng.integers(0, 300, len(pred)), rng.integers(0, 300, len(pred))
+        reach = rng.uniform(1, 200, len(pred))
+        wd, wi = ref.nearest_thirds(pts, pred, ea, eb, reach)
+        t0 = time.perf_counter()
+        gd, gi = be.nearest_thirds(pts, pred, ea, eb, reach)
+        t_nt = 1e3 * (time.perf_counter() - t0)
+        near = wd <= reach.astype(np.float32) ** 2 * 0.999
+        ok = np.array_equal(gd[near], wd[near]) and np.array_equal(gi[near], wi[near]) and np.all(gd <= wd)
+        print(f"== {sel} [{layout}]: nearest_thirds (70,050 predictions x 300 patterns) the same as NumPy: "
+              f"{'yes' if ok else 'NO'}; {t_nt:.1f} ms wall (first call)")
         # 4. timings
         for name, g in FR:
             if not name.endswith(("-5", "-rnd")):
