@@ -12,6 +12,10 @@ max_rate: 0.0               # [Hz] read at most this many frames per second; the
                             # callback and counted (frames skipped (max_rate)); 0 = every frame
 
 # Detector (qrreader.Reader)
+workers: 1                  # frames read at once, each by a Reader of its own on a thread of its own: 2
+                            # keeps up with a camera whose frames take longer than its period now and then,
+                            # at up to twice the CPU; results may then be published out of stamp order;
+                            # start-up only
 effort: "balanced"          # how much work a frame gets (qrreader.options.EFFORTS): fast (the first pass
                             # alone, a small ZBar budget), balanced (no lost-finder search, half the ZBar
                             # calls and pixels), thorough (every pass)

@@ -204,6 +204,34 @@ def test_frames_arriving_while_busy_are_dropped_but_the_newest_is_read(ros_node)
         node.pub.unregister()
 
 
+def test_two_workers_read_two_frames_at_once(ros_node, monkeypatch):
+    """~workers 2: a second frame that arrives while the first is read does not wait for it (each takes 0.6 s
+    here; one worker answers the second after ~1.2 s, two after ~0.6 s) and both are read right."""
+    from qrreader.ros import node as node_module
+    monkeypatch.setattr(node_module, "make_reader", lambda params: SlowReader(0.6))
+    node = QRReaderNode(dict(DEFAULTS, stats_period=0, workers=2), reader=SlowReader(0.6))
+    try:
+        with wired(node) as (pub, arrays):
+            texts = ["worker one", "worker two"]
+            frames = [image_msg(code_frame(t)[0], "mono8") for t in texts]
+            t0 = time.monotonic()
+            answered = {}
+            for f in frames:
+                pub.publish(f)
+                time.sleep(0.1)                     # the first is taken before the second arrives
+            while len(answered) < 2 and time.monotonic() < t0 + 20:
+                for f in frames:
+                    if f.header.stamp in arrays and f.header.stamp not in answered:
+                        answered[f.header.stamp] = time.monotonic() - t0
+                time.sleep(0.01)
+            assert [[c.text for c in arrays[f.header.stamp].codes] for f in frames] == [[t] for t in texts]
+            assert max(answered.values()) < 1.05, answered    # one worker: >= 1.2 s
+            assert node.counts["dropped"] == 0 and node.counts["processed"] == 2
+    finally:
+        node.sub.unregister()
+        node.pub.unregister()
+
+
 @pytest.mark.parametrize("fmt", ["jpg", "png"])
 def test_compressed(compressed_node, fmt):
     text = f"compressed {fmt}"

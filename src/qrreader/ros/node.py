@@ -89,6 +89,8 @@ class QRReaderNode(Upkeep):
         check_choices(p)
         self.reader = reader or make_reader(p)
         self._reader_lock = threading.Lock()      # decode and Reader rebuilds (dynamic_reconfigure)
+        # workers 2..n: a Reader and a lock each (a Reader holds one frame's state); worker 0 uses self.reader
+        self.extra_readers = [[make_reader(p), threading.Lock()] for _ in range(int(p["workers"]) - 1)]
         self.bridge = CvBridge()
         self.mailbox = Mailbox()
         self.rate_limit = RateLimit(p["max_rate"])
@@ -139,8 +141,10 @@ class QRReaderNode(Upkeep):
         self._warned = set()
 
         # Builds the OpenCL program now, not on the first camera frame (which would then wait for it).
-        self.reader.decode(np.zeros((64, 64), np.uint8))
-        threading.Thread(target=self._work, name="qrreader-worker", daemon=True).start()
+        for r in [self.reader] + [r for r, _ in self.extra_readers]:
+            r.decode(np.zeros((64, 64), np.uint8))
+        for i in range(1 + len(self.extra_readers)):
+            threading.Thread(target=self._work, args=(i,), name=f"qrreader-worker-{i}", daemon=True).start()
         self._sub_lock = threading.Lock()
         self.sub = None
         self.last_frame = time.monotonic()       # or the last (re)subscription: ~frame_timeout counts from it
@@ -222,25 +226,29 @@ class QRReaderNode(Upkeep):
         elif self.mailbox.put(msg):
             self._count("dropped")
 
-    def _work(self):
+    def _work(self, worker: int = 0):
         while not rospy.is_shutdown():
             msg = self.mailbox.take(0.5)  # wake now and then to notice shutdown
             if msg is None:
                 continue
             try:
-                self.process(msg)
+                self.process(msg, worker)
             except Exception:  # publishing or the extras failed: the worker must serve the next frame
                 self._count("skipped")
                 rospy.logerr_throttle(5.0, "qrreader: failed after reading a frame (%d skipped so far)",
                                       self.counts["skipped"], exc_info=True)
 
     # ---- one frame: convert, detect, publish ----------------------------------------------------------
-    def process(self, msg):
+    def process(self, msg, worker: int = 0):
         """Read one frame and publish its codes; a frame that cannot be read is logged and skipped."""
         image = self._convert(msg)
-        codes = self._detect(image) if image is not None else None
-        if codes is not None:
-            self._publish(msg, image, codes)
+        got = self._detect(image, worker) if image is not None else None
+        if got is not None:
+            self._publish(msg, image, *got)
+
+    def slot(self, worker: int):
+        """(Reader, its lock) of a worker: worker 0's is self.reader (replaced by dynamic_reconfigure)."""
+        return (self.reader, self._reader_lock) if worker == 0 else tuple(self.extra_readers[worker - 1])
 
     def _convert(self, msg):
         try:
@@ -251,24 +259,26 @@ class QRReaderNode(Upkeep):
             self._skip("failed on a frame", None)
         return None
 
-    def _detect(self, image):
+    def _detect(self, image, worker: int = 0):
+        """(codes, seconds the decode took), or None when the frame could not be read."""
         try:
-            with self._reader_lock:
+            reader, lock = self.slot(worker)
+            with lock:
                 t0 = time.perf_counter()
-                codes = self.reader.decode(image)
+                codes = reader.decode(image)
                 decode_s = time.perf_counter() - t0
-                stats = getattr(self.reader, "last_stats", None)
+                stats = getattr(reader, "last_stats", None)
         except qrreader.QRReaderError as exc:
             self._skip("skipped a frame", exc)
             return None
         except Exception:  # a bug or a device failure: keep serving the next frames
             self._skip("failed on a frame", None)
             return None
-        self._decode_s += decode_s
-        self._last_decode_s = decode_s
+        with self._count_lock:
+            self._decode_s += decode_s
         if getattr(stats, "cut_short", False):     # the reader's deadline stopped it (stats.FrameStats)
             self._count("cut_short")
-        return codes
+        return codes, decode_s
 
     def _skip(self, what, exc):
         self._count("skipped")
@@ -278,7 +288,7 @@ class QRReaderNode(Upkeep):
         else:
             rospy.logwarn_throttle(5.0, "qrreader: %s (%d so far): %s", what, self.counts["skipped"], exc)
 
-    def _publish(self, msg, image, codes):
+    def _publish(self, msg, image, codes, decode_s=0.0):
         out = convert.codes_to_msg(codes, msg.header)
         try:
             poses = posing.fill_poses(self, codes, out, image, msg.header)
@@ -293,7 +303,7 @@ class QRReaderNode(Upkeep):
         self._publish_extras(codes, out, poses, image, msg.header)
         stamp = msg.header.stamp
         latency = (rospy.Time.now() - stamp).to_sec() if not stamp.is_zero() else None
-        self.stats.processed(latency, self._last_decode_s, len(codes))
+        self.stats.processed(latency, decode_s, len(codes))
 
     def _publish_extras(self, codes, out, poses, image, header):
         if self.tf is not None:

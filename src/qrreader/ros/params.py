@@ -39,6 +39,9 @@ TABLE = [
     P("compressed", False, "input", "-", "`true` is the same as `image_transport: compressed` (older name)"),
     P("max_rate", 0.0, "input", "Hz", "read at most this many frames per second; the others are skipped "
       "in the callback and counted (`frames skipped (max_rate)`); 0 = every frame", rc=2, lo=0.0, hi=1000.0),
+    P("workers", 1, "detector", "-", "frames read at once, each by a Reader of its own on a thread of its own: "
+      "2 keeps up with a camera whose frames take longer than its period now and then, at up to twice the CPU; "
+      "results may then be published out of stamp order; start-up only", lo=1, hi=8),
     P("effort", "balanced", "detector", "-", "how much work a frame gets (qrreader.options.EFFORTS): `fast` "
       "(the first pass alone, a small ZBar budget), `balanced` (no lost-finder search, half the ZBar calls and pixels), "
       "`thorough` (every pass)",

@@ -130,6 +130,11 @@ class Upkeep:
                     new = make_reader(dict(self.params, **detector))
                     new.decode(np.zeros((64, 64), np.uint8))
                     self.reader = new
+                for slot in self.extra_readers:        # the other workers' (~workers), each under its lock
+                    r = make_reader(dict(self.params, **detector))
+                    r.decode(np.zeros((64, 64), np.uint8))
+                    with slot[1]:
+                        slot[0] = r
                 self.params.update(detector)
                 rospy.loginfo("qrreader: reconfigured: effort %s, deadline %s, backend %s%s, window %s, C %s",
                               new.options.effort, f"{new.options.deadline_ms:g} ms" if new.options.deadline_ms else "none",
