@@ -22,6 +22,7 @@ _ROI_MODULES_UNLIKE = 30  # this many when none looks like a finder,
 _ROI_MIN = 96            # at least this many px,
 _ROI_MIN_SIDE = 128      # with box sides powers of two from this (few buffer sizes),
 ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more than this of it
+LIGHT_ON_DARK_BIAS = 2   # the light-on-dark pass's offset: -2C (-C reads 4 of 21 blurred 2 px codes, -2C 8: docs/tuning.md)
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 
 
@@ -31,6 +32,7 @@ class Spot(NamedTuple):
     y: float
     module: float
     finder_like: bool     # probes.finder_like (asked in the first pass only)
+    pol: int = 0          # 0 normal, 1 light-on-dark
 
 
 @dataclass
@@ -53,6 +55,7 @@ class Pass:
     share: float = EXTRA_SHARE        # of the ZBar budget
     region: Optional[tuple] = None    # disjoint (x0, y0, x1, y1) boxes
     if_nothing_read: bool = False     # skipped when an earlier pass has read a code
+    pol: Optional[int] = None         # only the finder patterns of this polarity (None: both)
 
 
 def first_pass(shape, options) -> Pass:
@@ -66,10 +69,11 @@ def first_pass(shape, options) -> Pass:
 
 
 def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options,
-                first_scale: float = 1) -> List[Pass]:
+                first_scale: float = 1, read_inverted: bool = False) -> List[Pass]:
     """The passes after the first. read_modules: module sizes (px) of the codes the first pass read;
     window: the automatic (or given) one at full resolution; options: the ReaderOptions; first_scale: the
-    first pass's (a scaled-down pass of the same scale is not run again)."""
+    first pass's (a scaled-down pass of the same scale is not run again); read_inverted: whether one of
+    the codes read is light-on-dark."""
     h, w = shape
     auto = options.window is None               # fitted windows only when the user gave none
     small = h * w <= options.small_frame_pixels
@@ -107,7 +111,28 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it
         plan.append(Pass(f, check_odd(min(h, w) // f // 6), options.C, "scaled down (nothing read)",
                          if_nothing_read=True))
+    lod = light_on_dark(read_modules, read_inverted, outcome, shape, options, first_scale)
+    if lod is not None:
+        plan.append(lod)
     return plan
+
+
+def light_on_dark(read_modules, read_inverted: bool, outcome: PassOutcome, shape, options,
+                  first_scale: float = 1) -> Optional[Pass]:
+    """The frame again at offset -LIGHT_ON_DARK_BIAS * C, for light-on-dark finder patterns only: at +C the
+    one-module dark ring of a small one turns light (docs/tuning.md, "Light-on-dark codes"). When the first
+    pass read nothing and left no normal finder-like pattern over (no normal code it failed on), or read a
+    light-on-dark code and left patterns over."""
+    if not options.light_on_dark or options.C <= 0:
+        return None
+    spots = outcome.spots
+    if read_modules and not (read_inverted and spots):
+        return None
+    if not read_modules and any(s.finder_like and s.pol == 0 for s in spots):
+        return None
+    h, w = shape
+    fw = options.window or auto_window(int(h // first_scale), int(w // first_scale))
+    return Pass(first_scale, fw, -LIGHT_ON_DARK_BIAS * options.C, "light-on-dark offset", pol=1)
 
 
 def outcome_of(spots: List[Spot], modules: np.ndarray, strength: np.ndarray, window: int, scale: float) -> PassOutcome:

@@ -85,7 +85,8 @@ class Reader:
         window = o.window or auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
         outcome = self._run(frame, first, first=True)
-        for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale):
+        for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,
+                             any(c.inverted for c in frame.found)):
             if frame.budget.past_deadline():
                 break
             if not (p.if_nothing_read and frame.found):
@@ -112,6 +113,8 @@ class Reader:
         calls0, codes0 = frame.budget.used_calls, len(frame.found)
         frame.budget.start_pass(p.share, len(frame.found))
         dark, fp, t_scan = self._scan(small, p)
+        if p.pol is not None:
+            fp = fp.take(np.nonzero(fp.pol == p.pol)[0])
         t1 = time.perf_counter()
         if frame.found and len(fp):
             # patterns inside codes already read (an earlier pass) can only make the same codes again
@@ -142,7 +145,8 @@ class Reader:
         if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
         like = ps.finder_like if self.options.extra_passes else (lambda i: False)   # only extra passes ask
-        spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i))
+        spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i),
+                      int(fp.pol[i]))
                  for i in left]
         return outcome_of(spots, fp.module[left], fp.strength[left], p.window, scale)
 

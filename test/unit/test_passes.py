@@ -13,16 +13,19 @@ def reasons(plan):
     return [p.reason for p in plan]
 
 
-def test_nothing_found_in_a_large_frame_gives_a_half_offset_pass_and_the_scaled_down_pass():
+def test_nothing_found_in_a_large_frame_gives_a_half_offset_pass_the_scaled_down_pass_and_the_light_on_dark_pass():
     plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
-    assert reasons(plan) == ["half offset (nothing found)", "scaled down (nothing read)"]
+    assert reasons(plan) == ["half offset (nothing found)", "scaled down (nothing read)", "light-on-dark offset"]
     assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 5, None)
     assert plan[1].if_nothing_read and plan[1].scale == 2 and plan[1].window == 91 and plan[1].region is None
 
 
-def test_a_vga_frame_with_nothing_found_gets_the_half_offset_pass_only():
-    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["half offset (nothing found)"]
-    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False)) == []
+def test_a_vga_frame_with_nothing_found_gets_the_half_offset_and_the_light_on_dark_pass():
+    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["half offset (nothing found)",
+                                                                                 "light-on-dark offset"]
+    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False))) == [
+        "light-on-dark offset"]
+    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False, light_on_dark=False)) == []
 
 
 def test_a_frame_that_read_a_code_and_left_nothing_gets_no_more_passes():
@@ -45,7 +48,7 @@ def test_a_fitted_window_above_the_largest_is_taken_on_a_scaled_down_frame_witho
 
 def test_left_overs_like_no_finder_get_no_fitted_window():
     plan = plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], VGA, 41, ReaderOptions())
-    assert reasons(plan) == ["half offset (faint codes)"]
+    assert reasons(plan) == ["half offset (faint codes)", "light-on-dark offset"]
 
 
 def test_a_frame_that_read_codes_takes_left_overs_like_no_finder_for_texture():
@@ -78,14 +81,16 @@ def test_small_frames_run_three_extra_passes_at_most_others_two():
 def test_a_given_window_turns_the_fitted_and_size_passes_off():
     plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [3.0], THUMB, 33, ReaderOptions(window=33))
     assert reasons(plan) == ["half offset (faint codes)"]
-    assert reasons(plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33))) == ["half offset (nothing found)"]
+    plan = plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33))
+    assert reasons(plan) == ["half offset (nothing found)", "light-on-dark offset"]
+    assert plan[1].window == 33
 
 
 def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
     assert plan_passes(out, [], VGA, 41, ReaderOptions(extra_passes=False)) == []
-    assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False,
-                                                                faint_when_empty=False)) == []
+    assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False, faint_when_empty=False,
+                                                                light_on_dark=False)) == []
     assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
 
 
@@ -104,3 +109,38 @@ def test_the_first_pass_is_scaled_down_by_a_whole_factor_to_at_most_first_pass_p
     assert first_pass(VGA, ReaderOptions(first_pass_pixels=600_000)).scale == 1
     # the scaled-down pass for frames without a code is not run again at the first pass's scale
     assert "scaled down (nothing read)" not in reasons(plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(), 2))
+
+
+INVERTED = Spot(300.0, 200.0, 2.0, False, 1)
+
+
+def test_the_light_on_dark_pass_is_the_frame_at_minus_twice_the_offset_for_light_on_dark_patterns_only():
+    # test_light_on_dark.py: a 2 px light-on-dark code that C=10 hides and C=-20 reads
+    p = plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())[-1]
+    assert (p.reason, p.scale, p.window, p.C, p.pol, p.region) == ("light-on-dark offset", 1, 41, -20, 1, None)
+    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(C=7))[-1].C == -14
+    assert all(q.pol is None for q in plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())[:-1])
+    # at the first pass's scale and window
+    p = plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(first_pass_pixels=600_000), 2)[-1]
+    assert (p.reason, p.scale, p.window) == ("light-on-dark offset", 2, 45)
+
+
+def test_a_normal_finder_left_over_in_a_frame_that_read_nothing_asks_for_no_light_on_dark_pass():
+    assert "light-on-dark offset" in reasons(plan_passes(PassOutcome(1, None, (INVERTED,), 15), [], VGA, 41,
+                                                         ReaderOptions()))
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(1, None, (LIKE,), 15), [], VGA, 41,
+                                                             ReaderOptions()))
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(2, None, (INVERTED, LIKE), 15), [], VGA,
+                                                             41, ReaderOptions()))
+
+
+def test_a_frame_that_read_codes_gets_the_light_on_dark_pass_only_when_one_is_light_on_dark_and_some_are_left():
+    out = PassOutcome(1, None, (UNLIKE,), 15)
+    assert "light-on-dark offset" in reasons(plan_passes(out, [2.0], VGA, 41, ReaderOptions(), 1, True))
+    assert "light-on-dark offset" not in reasons(plan_passes(out, [2.0], VGA, 41, ReaderOptions(), 1, False))
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [2.0], VGA, 41, ReaderOptions(), 1, True))
+
+
+def test_no_light_on_dark_pass_without_a_positive_offset_or_when_switched_off():
+    for o in (ReaderOptions(C=0), ReaderOptions(C=-5), ReaderOptions(light_on_dark=False)):
+        assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [], VGA, 41, o))
