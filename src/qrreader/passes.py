@@ -114,7 +114,24 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     lod = light_on_dark(read_modules, read_inverted, outcome, shape, options, first_scale)
     if lod is not None:
         plan.append(lod)
+    third = lost_third(read_modules, outcome, shape, window, options)
+    if third is not None:
+        plan.append(third)
     return plan
+
+
+def lost_third(read_modules, outcome: PassOutcome, shape, window: int, options) -> Optional[Pass]:
+    """Nothing read, but two or more finder-like patterns of one polarity left over: a code whose third finder
+    the offset C washed out (glare or shade on one corner, many/image002). Around those patterns again at
+    offset -C, for patterns of their polarity."""
+    if not options.lost_third or read_modules or options.C <= 0 or not options.extra_passes:
+        return None
+    for pol in (0, 1):
+        like = [s for s in outcome.spots if s.finder_like and s.pol == pol]
+        if len(like) >= 2:
+            roi = regions(like, *shape, _ROI_MODULES)
+            return Pass(1, window, -options.C, "negative offset (a lost third finder)", region=roi, pol=pol)
+    return None
 
 
 def light_on_dark(read_modules, read_inverted: bool, outcome: PassOutcome, shape, options,

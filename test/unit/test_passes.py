@@ -144,3 +144,32 @@ def test_a_frame_that_read_codes_gets_the_light_on_dark_pass_only_when_one_is_li
 def test_no_light_on_dark_pass_without_a_positive_offset_or_when_switched_off():
     for o in (ReaderOptions(C=0), ReaderOptions(C=-5), ReaderOptions(light_on_dark=False)):
         assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [], VGA, 41, o))
+
+
+PAIR = (Spot(615.0, 336.0, 7.4, True), Spot(669.0, 247.0, 6.4, True))   # many/image002: two finders, the third lost
+
+
+def test_two_finder_like_left_overs_in_a_frame_that_read_nothing_get_a_negative_offset_pass_around_them():
+    out = PassOutcome(2, None, PAIR, 45)
+    for shape in (VGA, HD):
+        plan = plan_passes(out, [], shape, 49, ReaderOptions())
+        third = [p for p in plan if p.reason == "negative offset (a lost third finder)"]
+        assert len(third) == 1 and (third[0].C, third[0].pol, third[0].window, third[0].scale) == (-10, 0, 49, 1)
+    assert plan_passes(out, [], VGA, 49, ReaderOptions())[-1].region is None     # 60 modules: the whole VGA frame
+    (x0, y0, x1, y1), = third[0].region                                          # a box of the HD frame
+    assert (x1 - x0) * (y1 - y0) < 0.75 * HD[0] * HD[1]
+    assert all(x0 + 60 * 6 <= s.x < x1 - 60 * 6 and y0 <= s.y < y1 for s in PAIR)
+
+
+def test_no_lost_third_pass_after_a_read_code_for_one_pattern_for_mixed_polarities_or_when_switched_off():
+    name = "negative offset (a lost third finder)"
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [4.0], VGA, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(1, None, PAIR[:1], 45), [], VGA, 49, ReaderOptions()))
+    mixed = (PAIR[0], PAIR[1]._replace(pol=1))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, mixed, 45), [], VGA, 49, ReaderOptions()))
+    unlike = tuple(s._replace(finder_like=False) for s in PAIR)
+    assert name not in reasons(plan_passes(PassOutcome(2, None, unlike, 45), [], VGA, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], VGA, 49,
+                                           ReaderOptions(lost_third=False)))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], VGA, 49,
+                                           ReaderOptions.preset("balanced")))
