@@ -19,6 +19,8 @@ from .finders import FinderPatterns
 MAX_PATTERNS = 400    # per polarity, strongest first
 EXHAUSTIVE = 40       # up to this many patterns every triple is scored; above, triples are predicted
 MAX_TRIPLETS = 100
+MAX_LEG_RATIO = 1.6   # the legs' lengths in modules (both are size - 7) may differ this much (tilt: docs/tuning.md)
+MAX_COS = 0.75        # |cos| of the angle between the legs: 41..139 degrees (perspective; docs/tuning.md)
 MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
 GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
@@ -307,7 +309,7 @@ def _score(fp: FinderPatterns, tri: np.ndarray):
     legs = 0.5 * (nu + nv)
     nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
     ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
-    ok = ((mmax <= 2.5 * mmin) & (nratio <= 1.4) & (ratio <= 3.0) & (np.abs(cosang) <= 0.7)
+    ok = ((mmax <= 2.5 * mmin) & (nratio <= MAX_LEG_RATIO) & (ratio <= 3.0) & (np.abs(cosang) <= MAX_COS)
           & (legs >= 10) & (legs <= 200))
     score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
              + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))

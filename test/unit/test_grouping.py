@@ -99,3 +99,23 @@ def test_opencl_nearest_thirds_give_the_same_triples(sheet):
     assert near.sum() > 1000
     assert np.array_equal(got_d[near], want_d[near]) and np.array_equal(got_i[near], want_i[near])
     assert np.all(got_d <= want_d)                              # elsewhere the kernel's is the true nearest
+
+
+def _three(tr, bl, module=3.0):
+    """FinderPatterns of a corner at the origin, TR at tr and BL at bl (px), all of one module."""
+    from qrreader.finders import FinderPatterns
+    pts = np.array([[0.0, 0.0], tr, bl])
+    m = np.full(3, module)
+    return FinderPatterns(pts[:, 0], pts[:, 1], m, m, np.zeros(3, np.uint8), np.full(3, 10))
+
+
+def test_a_strongly_foreshortened_corner_still_makes_a_triplet():
+    """A code tilted ~60 degrees: one leg ~1.5x the other in modules, or the legs 43 degrees off square
+    (tilt/deg62 and deg50 + JPEG 40 of bench/hardcases.py measured 1.48-1.78 and |cos| up to 0.74)."""
+    def corner(deg, length):
+        a = np.deg2rad(deg)
+        return len(find_triplets(_three((90.0, 0.0), (length * np.cos(a), length * np.sin(a)))))
+    assert corner(130, 45) == 1          # leg ratio 1.53 in modules (1.4 refused it)
+    assert corner(130, 40) == 0          # 1.72
+    assert corner(137, 70) == 1          # |cos| 0.73 (0.7 refused it)
+    assert corner(142, 70) == 0          # |cos| 0.79
