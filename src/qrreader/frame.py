@@ -22,6 +22,7 @@ class Frame:
     found: list = field(default_factory=list)          # QRCode, in the order read
     candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
+    sharpened: bool = False                            # ReaderOptions.sharpened_guess
 
 
 @dataclass

@@ -167,7 +167,7 @@ def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_
 
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
-    "binarized" (the crop adaptively thresholded), "grid" (the module grid sampled, registered on the
+    "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the module grid sampled, registered on the
     function patterns and re-rendered clean) or "plaingrid" (the same unregistered). All put the code's
     corners at the same crop pixels."""
     if how in ("grid", "plaingrid"):
@@ -178,4 +178,7 @@ def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str)
     if how == "binarized":
         block = 2 * (3 * PX_PER_MODULE) + 1
         crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
+    elif how == "sharpened":
+        # unsharp mask, half a module's sigma: a blurred code's module edges steep enough for ZBar's scanner
+        crop = cv2.addWeighted(crop, 2.0, cv2.GaussianBlur(crop, (0, 0), 0.5 * PX_PER_MODULE), -1.0, 0)
     return crop

@@ -1,0 +1,40 @@
+"""Blurred codes (issue 15): located, but no rendering of the crop reads; the crop unsharp-masked does
+(rectify.render "sharpened", the last guess of a quad in `thorough`)."""
+import numpy as np
+import pytest
+
+import qrreader
+from bench import hardcases
+from qrreader.options import ReaderOptions
+from qrreader.rectify import render
+
+
+@pytest.fixture(scope="module")
+def frame():
+    # bench/hardcases.py's Gaussian blur sigma 1.7 bin, frame 1: one code, not read at 8ed6dbd
+    return hardcases.make_frame("blur", "sigma=1.7", 1)
+
+
+def test_the_sharpened_guess_reads_a_blurred_code_the_other_renderings_miss(frame):
+    text = frame.codes[0].text
+    assert text not in [c.text for c in qrreader.Reader(backend="numpy", sharpened_guess=False).decode(frame.grey)]
+    assert [c.text for c in qrreader.Reader(backend="numpy").decode(frame.grey)] == [text]
+
+
+def test_the_sharpened_crop_is_the_crop_with_steeper_edges():
+    import cv2
+    grey = np.full((200, 200), 160, np.uint8)
+    grey[60:140, 60:140] = 90
+    grey = cv2.GaussianBlur(grey, (0, 0), 3)                            # a blurred, unclipped edge
+    corners = np.array([[60, 60], [140, 60], [140, 140], [60, 140]], np.float64)
+    crop, sharp = (render(grey, corners, 21, 0, how) for how in ("crop", "sharpened"))
+    assert sharp.shape == crop.shape and sharp.dtype == np.uint8
+    mid = crop.shape[0] // 2
+    assert sharp[mid, mid] == crop[mid, mid] == 90                       # flat areas stay as they are
+    slope = lambda im: np.abs(np.diff(im[mid].astype(int))).max()
+    assert slope(sharp) >= 1.2 * slope(crop)
+
+
+def test_only_thorough_tries_the_sharpened_crop():
+    assert ReaderOptions().sharpened_guess
+    assert not ReaderOptions.preset("balanced").sharpened_guess and not ReaderOptions.preset("fast").sharpened_guess
