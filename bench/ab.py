@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.peers import parse_params
 from bench.synth import make_frame
 
 
@@ -57,7 +58,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import qrreader
     old = load_old(args.old)
-    kw = dict(backend=args.backend, **_keywords(args.reader))
+    kw = dict(backend=args.backend, **parse_params([p for p in args.reader.split(",") if p.strip()]))
     readers = {"new": qrreader.Reader(**kw), "old": old.Reader(**kw)}
     if args.photos:
         return photos(args, readers)
@@ -83,20 +84,6 @@ def main(argv=None) -> int:
         print(f"| {name} | {a.min():.1f} / {np.median(a):.1f} | {b.min():.1f} / {np.median(b):.1f} | "
               f"{a.min() / b.min():.2f} | {np.median(a) / np.median(b):.2f} |")
     return 0
-
-
-def _keywords(text: str) -> dict:
-    out = {}
-    for kv in filter(None, text.split(",")):
-        k, v = kv.split("=", 1)
-        for conv in (int, float):
-            try:
-                v = conv(v)
-                break
-            except ValueError:
-                pass
-        out[k] = v
-    return out
 
 
 def photos(args, readers) -> int:
