@@ -34,11 +34,13 @@ class Triplet:
 
 
 def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None,
-                  deadline: float | None = None, nearest=None) -> "Triplets":
+                  deadline: float | None = None, nearest=None, exclude: set | None = None) -> "Triplets":
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
     two codes are dropped (see _legs_cross_gap), a chunk at a time as the sequence is read (Triplets);
     past `deadline` (time.perf_counter()) no more are tested (a sheet of 60 codes gap-tests 18,000 triplets).
-    nearest: the backend's nearest_thirds (default NumPy's), for scenes of more than EXHAUSTIVE patterns."""
+    nearest: the backend's nearest_thirds (default NumPy's), for scenes of more than EXHAUSTIVE patterns.
+    exclude: a set of pattern indices (the reader's, growing as it reads codes): candidates with one are
+    neither tested nor kept."""
     parts = []
     for pol in (0, 1):
         idx = np.nonzero(fp.pol == pol)[0][:MAX_PATTERNS]
@@ -53,7 +55,7 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
         return Triplets.empty()
     tl, tr, bl, score = (np.concatenate(x) for x in zip(*parts))
     order = np.argsort(score, kind="stable")
-    return Triplets(fp, (tl, tr, bl, score), order, max_triplets, dark, deadline)
+    return Triplets(fp, (tl, tr, bl, score), order, max_triplets, dark, deadline, exclude)
 
 
 class Triplets:
@@ -66,7 +68,7 @@ class Triplets:
     CHUNK = 512
 
     def __init__(self, fp: FinderPatterns, cand, order: np.ndarray, max_triplets: int,
-                 dark: np.ndarray | None, deadline: float | None):
+                 dark: np.ndarray | None, deadline: float | None, exclude: set | None = None):
         self._fp, self._cand, self._dark, self._deadline = fp, cand, dark, deadline
         self._max = max_triplets
         if dark is None:
@@ -77,7 +79,7 @@ class Triplets:
             self._order = order[:MAX_GAP_TESTS]
             self._items = []
         self._tested = 0
-        self.exclude: set = set()   # patterns inside codes read: candidates with one are not tested or kept
+        self._exclude = set() if exclude is None else exclude   # read as it is when each chunk is tested
 
     @classmethod
     def empty(cls) -> "Triplets":
@@ -96,8 +98,8 @@ class Triplets:
         tl, tr, bl, _ = self._cand
         chunk = self._order[self._tested:self._tested + self.CHUNK]
         self._tested += len(chunk)
-        if self.exclude:
-            used = np.fromiter(self.exclude, np.int64)
+        if self._exclude:
+            used = np.fromiter(self._exclude, np.int64)
             chunk = chunk[~(np.isin(tl[chunk], used) | np.isin(tr[chunk], used) | np.isin(bl[chunk], used))]
         kept = chunk[~_legs_cross_gap(self._dark, self._fp, tl[chunk], tr[chunk], bl[chunk])]
         self._items.extend(self._make(i) for i in kept[:self._max - len(self._items)])

@@ -127,7 +127,9 @@ class Reader:
                 inside_ |= inside_many(code.corners, c)
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
-        triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds)
+        # ps.used grows as codes are read: the triplets not tested yet skip the finders in them
+        triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds,
+                                 exclude=ps.used)
         t2 = time.perf_counter()
         self._read_triplets(frame, ps, triplets)
         if not frame.budget.spent and self.options.lost_finders:
@@ -182,7 +184,6 @@ class Reader:
         found_before, failures = len(found), 0
         sizes = {}                   # head index -> the size its timing patterns counted (None: none)
         ranking, deferred = False, []
-        triplets.exclude = ps.used   # the reader skips those: not worth a gap test or a place among the kept
 
         def order():
             """Indices in reading order, without knowing how many there are: the head's deferred ones

@@ -46,6 +46,22 @@ def test_only_what_is_read_is_gap_tested(sheet):
         find_triplets(fp, 3, dark)[3]
 
 
+def test_patterns_excluded_while_reading_are_neither_tested_nor_kept(sheet):
+    """The reader's set of finders inside codes read grows between chunks: the later chunks skip them."""
+    dark, fp = sheet
+    used = set()
+    lazy = find_triplets(fp, 10 ** 6, dark, exclude=used)
+    lazy[0]
+    k0 = lazy.known                                             # the first chunk's, tested before the read
+    eager = list(find_triplets(fp, 10 ** 6, dark))
+    later = eager[k0]                                           # a triplet of a later chunk
+    used |= {later.tl, later.tr}                                # a code read that covers two of its finders
+    got = list(lazy)
+    assert got[:k0] == eager[:k0]
+    want = [t for t in eager[k0:] if not {t.tl, t.tr, t.bl} & used]
+    assert got[k0:] == want and later not in got and 0 < len(want) < len(eager) - k0
+
+
 def _nearest_third_by_brute_force(fp, idx):
     """_predicted_triples' definition, measured against every pattern (float32 distances, as there)."""
     p = np.stack([fp.x[idx], fp.y[idx]], axis=1)
