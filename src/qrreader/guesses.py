@@ -17,7 +17,7 @@ from .frame import Frame
 from .geometry import area, signed_area
 from .grouping import Triplet
 from .probes import timing_size, transition_rate
-from .rectify import PX_PER_MODULE, QUIET, homography, render
+from .rectify import PX_PER_MODULE, QUIET, homography, render, render_ppm
 from .result import QRCode
 
 UNCOUNTED = object()     # a triplet whose timing patterns were not counted yet
@@ -105,10 +105,14 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
     if not frame.budget.allow(crop.size, exempt, len(frame.found)):
         return None
     try:
-        return frame.zbar.read(crop, timeout=frame.budget.remaining())
+        res = frame.zbar.read(crop, timeout=frame.budget.remaining())
     except TimeoutError:
         frame.budget.cut_short = frame.budget.spent = True   # ZBar goes on in the background; the frame ends
         return None
+    if res is None or render_ppm(how) == PX_PER_MODULE:
+        return res
+    text, data, points = res
+    return text, data, points * (PX_PER_MODULE / render_ppm(how))    # ZBar's points in crop pixels of 4 ppm
 
 
 def to_result(q: Quad, res) -> QRCode:

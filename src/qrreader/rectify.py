@@ -6,6 +6,8 @@ import numpy as np
 
 QUIET = 4          # modules of margin around the code in the crop
 PX_PER_MODULE = 4  # ZBar reads reliably from about 3 px per module up
+GRID_PPM = 2       # a re-rendered grid is a perfect picture: ZBar reads versions 1-40 at 2 px a module,
+                   # in a quarter of the pixels and time (test_rectify.py::test_grid_renders_read_at_grid_ppm)
 
 
 def homography(corners: np.ndarray, size: int, ppm: int = PX_PER_MODULE, quiet: int = QUIET) -> np.ndarray:
@@ -148,7 +150,7 @@ def function_patterns(size: int) -> tuple[np.ndarray, np.ndarray]:
     return mask, dark
 
 
-def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_PER_MODULE,
+def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = GRID_PPM,
                 quiet: int = QUIET, inverted: bool = False, register: bool = True) -> np.ndarray:
     """The module grid sampled (sample_modules) and rendered as a clean code: `size` x `size` modules of
     ppm px with a white quiet zone, the function patterns (finders, timing, alignment) drawn as the
@@ -165,11 +167,16 @@ def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = PX_
     return cv2.resize(out, (side * ppm, side * ppm), interpolation=cv2.INTER_NEAREST)
 
 
+def render_ppm(how: str) -> int:
+    """Pixels a module of a rendering (render's `how`): the grids GRID_PPM, the crops PX_PER_MODULE."""
+    return GRID_PPM if how in ("grid", "plaingrid") else PX_PER_MODULE
+
+
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
     "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the module grid sampled, registered on the
     function patterns and re-rendered clean) or "plaingrid" (the same unregistered). All put the code's
-    corners at the same crop pixels."""
+    corners QUIET modules in from the crop's corners, at render_ppm(how) px a module."""
     if how in ("grid", "plaingrid"):
         return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid")
     crop = rectify(grey, corners, size, background=0 if pol else 255)

@@ -1,0 +1,37 @@
+"""Rectification renderings (stage 6): the re-rendered grid is drawn at rectify.GRID_PPM px a module, and
+what ZBar reads from it comes back in the crops' 4 px-a-module coordinates (guesses.read_quad)."""
+import numpy as np
+import pytest
+
+from qrreader.rectify import GRID_PPM, PX_PER_MODULE, QUIET, render, render_ppm
+from qrreader.zbar import ZBar
+
+from conftest import modules, place, render as code_image
+
+
+@pytest.mark.parametrize("version", [1, 2, 7, 10, 25, 40])
+def test_grid_renders_read_at_grid_ppm(version):
+    """A perspective view of the code, re-rendered as its grid at 2 px a module: ZBar reads it, and its
+    corner points lie where the quad's corners are in the crop (within a module at 4 ppm)."""
+    text = "grid %02d" % version
+    n = modules(text, error="l", version=version)
+    scale = 6 if version < 25 else 3
+    corners = np.array([[60, 50], [60 + 8 * n * scale // 10, 70], [50 + 8 * n * scale // 10, 40 + 8 * n * scale // 10],
+                        [40, 60 + 8 * n * scale // 10]], np.float64)
+    side = 80 + n * scale
+    grey = place(code_image(text, scale=scale, border=4, error="l", version=version), n, scale, 4, corners,
+                 shape=(side, side))
+    crop = render(grey, corners, n, 0, "grid")
+    assert crop.shape == ((n + 2 * QUIET) * GRID_PPM,) * 2
+    res = ZBar().read(crop)
+    assert res is not None and res[0] == text
+    points = res[2] * (PX_PER_MODULE / render_ppm("grid"))
+    lo, hi = QUIET * PX_PER_MODULE, (QUIET + n) * PX_PER_MODULE
+    expect = np.array([[lo, lo], [lo, hi], [hi, hi], [hi, lo]], np.float64)   # ZBar's TL, BL, BR, TR
+    assert np.abs(points - expect).max() <= PX_PER_MODULE
+
+
+def test_the_crops_keep_four_px_a_module():
+    assert GRID_PPM < PX_PER_MODULE
+    assert render_ppm("grid") == render_ppm("plaingrid") == GRID_PPM
+    assert {render_ppm(h) for h in ("crop", "binarized", "sharpened")} == {PX_PER_MODULE}
