@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .finders import FinderPatterns
+from .finders import FinderPatterns, chord_module
 from .geometry import intersect
 from .grouping import Triplet
 from .templates import ALIGNMENT_CELLS, draw_pattern
@@ -121,6 +121,7 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
     return centre + d * t
 
 
+_RUNS_DISAGREE = 1.2    # leg counts from the runs this far apart: count them on the finders' chords
 _RING_STEPS = np.linspace(2.6, 3.4, 9)    # modules out from the centre where the ring's seed is looked for
 _DIAG = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
 _NO_PIXEL = np.iinfo(np.int64).max
@@ -229,7 +230,13 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     # modules between the finder centres along each leg, with each finder's module size along it
     mu_len = 0.5 * (fp.module_along(tl, u) + fp.module_along(tr, u))
     mv_len = 0.5 * (fp.module_along(tl, v) + fp.module_along(bl, v))
-    between = 0.5 * (np.hypot(*u) / max(mu_len, 1e-6) + np.hypot(*v) / max(mv_len, 1e-6))
+    nu, nv = np.hypot(*u) / max(mu_len, 1e-6), np.hypot(*v) / max(mv_len, 1e-6)
+    if max(nu, nv) > _RUNS_DISAGREE * min(nu, nv):
+        # both legs are size - 7 modules: the run model misjudged a diagonal foreshortening, the chords do not
+        ms = [chord_module(dark, fp.x[i], fp.y[i], d, pol, fp.module[i]) for i, d in ((tl, u), (tr, u), (tl, v), (bl, v))]
+        if None not in ms:
+            nu, nv = np.hypot(*u) / (0.5 * (ms[0] + ms[1])), np.hypot(*v) / (0.5 * (ms[2] + ms[3]))
+    between = 0.5 * (nu + nv)
     size = snap_size(between)
     n = size - 7
     mu, mv = u / n, v / n

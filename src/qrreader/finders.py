@@ -70,6 +70,37 @@ class FinderPatterns:
                               self.pol[idx], self.strength[idx])
 
 
+def chord_module(dark: np.ndarray, x: float, y: float, d, pol: int, m: float):
+    """Module size along image direction d of the finder pattern centred at (x, y), measured on the binary
+    image: from the centre along -d and +d, the centre run, the light ring and the dark ring; the chord
+    between the dark ring's outer ends is 7 modules along d, whatever the pattern's rotation and
+    foreshortening (a line keeps its ratios under an affine map). module_along's model from the row and
+    column runs cannot follow a foreshortening that is diagonal to the image axes: a 40-degree tilt gave
+    legs of 33 and 18 modules for 22 (test_grouping.py::test_a_diagonally_foreshortened_code_makes_its_triplet).
+    None when the runs are not a finder's (m: the pattern's module, for the reach)."""
+    d = np.asarray(d, np.float64)
+    dn = d / max(float(np.hypot(d[0], d[1])), 1e-12)
+    h, w = dark.shape
+    t = np.arange(0.5, 7.0 * m + 1.0, 0.5)       # the ring's outer edge is 3.5 modules out
+    ends = []
+    for sgn in (1.0, -1.0):
+        ix = np.rint(x + sgn * t * dn[0]).astype(np.int64)
+        iy = np.rint(y + sgn * t * dn[1]).astype(np.int64)
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        k = len(t) if inside.all() else int(np.argmin(inside))
+        v = (dark[iy[:k], ix[:k]] ^ pol) != 0          # the finder's own colour
+        flips = np.nonzero(v[1:] != v[:-1])[0] + 1        # first index of each new run
+        if k == 0 or not v[0] or len(flips) < 3:
+            return None
+        ends.append(t[flips[:3]] - 0.25)                  # centre run, light ring, dark ring: their outer ends
+    (a1, b1, c1), (a2, b2, c2) = ends
+    unit = (c1 + c2) / 7.0
+    rings = np.array([b1 - a1, c1 - b1, b2 - a2, c2 - b2])
+    if not (1.8 * unit <= a1 + a2 <= 4.2 * unit and rings.min() >= 0.4 * unit and rings.max() <= 1.8 * unit):
+        return None
+    return float(unit)
+
+
 def _connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Connected components of an undirected graph given by edge lists, by min-label propagation with
     pointer jumping (vectorized; converges in a few rounds for the short chains clusters make)."""

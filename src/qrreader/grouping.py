@@ -14,13 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .finders import FinderPatterns
+from .finders import FinderPatterns, chord_module
 
 MAX_PATTERNS = 400    # per polarity, strongest first
 EXHAUSTIVE = 40       # up to this many patterns every triple is scored; above, triples are predicted
 MAX_TRIPLETS = 100
 MAX_LEG_RATIO = 1.6   # the legs' lengths in modules (both are size - 7) may differ this much (tilt: docs/tuning.md)
 MAX_COS = 0.75        # |cos| of the angle between the legs: 41..139 degrees (perspective; docs/tuning.md)
+ALT_CORNER = 0.9      # the second-longest side this close to the longest: its opposite corner is a candidate too
+MAX_CHORD_CHECKS = 4  # near misses of the leg ratio measured again on the finders' chords, per polarity
 MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
 GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
@@ -50,7 +52,7 @@ def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np
         if deadline is not None and time.perf_counter() > deadline:
             return Triplets.empty()                            # no time left to read one anyway
         if len(tri):
-            parts.append(_score(fp, idx[tri]))
+            parts.append(_score(fp, idx[tri], dark))
     if not parts:
         return Triplets.empty()
     tl, tr, bl, score = (np.concatenate(x) for x in zip(*parts))
@@ -286,8 +288,10 @@ def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | No
     return np.stack([u // (n * n), (u // n) % n, u % n], axis=1)
 
 
-def _score(fp: FinderPatterns, tri: np.ndarray):
-    """(tl, tr, bl, score) arrays of the plausible triples among tri (T, 3)."""
+def _score(fp: FinderPatterns, tri: np.ndarray, dark: np.ndarray | None = None):
+    """(tl, tr, bl, score) arrays of the plausible triples among tri (T, 3). With the binary image, the
+    best MAX_CHORD_CHECKS that fail only the leg ratio (by up to 2.2x) have their legs counted again with the modules
+    measured along them (finders.chord_module): a code tilted diagonally to the image axes."""
     p = np.stack([fp.x, fp.y], axis=1)[tri]                     # (T, 3, 2)
     mod = fp.module[tri]                                         # (T, 3)
     # side opposite vertex v: between the other two
@@ -295,6 +299,13 @@ def _score(fp: FinderPatterns, tri: np.ndarray):
                     np.linalg.norm(p[:, 0] - p[:, 2], axis=1),
                     np.linalg.norm(p[:, 0] - p[:, 1], axis=1)], axis=1)
     corner = np.argmax(opp, axis=1)
+    # strong perspective can make a leg longer in pixels than the hypotenuse: where the two longest sides
+    # are close, the corner opposite the second is tried as well (test_grouping.py, a 40-degree tilt)
+    second = np.argsort(opp, axis=1, kind="stable")[:, 1]
+    alt = np.nonzero(np.take_along_axis(opp, second[:, None], 1)[:, 0] >= ALT_CORNER * opp.max(axis=1))[0]
+    if len(alt):
+        tri, p, mod = tri[np.r_[np.arange(len(tri)), alt]], p[np.r_[np.arange(len(p)), alt]], mod[np.r_[np.arange(len(mod)), alt]]
+        corner = np.r_[corner, second[alt]]
     t = np.arange(len(tri))
     a = p[t, corner]
     b = p[t, (corner + 1) % 3]
@@ -308,11 +319,26 @@ def _score(fp: FinderPatterns, tri: np.ndarray):
     # foreshortens one leg in pixels, not in modules)
     nu = lu / np.maximum(0.5 * (fp.module_along(ia, u) + fp.module_along(ib, u)), 1e-9)
     nv = lv / np.maximum(0.5 * (fp.module_along(ia, v) + fp.module_along(ic, v)), 1e-9)
+    ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
+    rest = (mmax <= 2.5 * mmin) & (ratio <= 3.0) & (np.abs(cosang) <= MAX_COS)
+    if dark is not None:
+        nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
+        near = np.nonzero(rest & (nratio > MAX_LEG_RATIO) & (nratio <= 2.2))[0]
+        chords = {}      # (pattern, pattern it points to): a leg shared by several candidates is measured once
+
+        def chord(i, j, d):
+            if (i, j) not in chords:
+                chords[i, j] = chord_module(dark, fp.x[i], fp.y[i], d, int(fp.pol[i]), fp.module[i])
+            return chords[i, j]
+
+        for k in near[np.argsort(nratio[near], kind="stable")][:MAX_CHORD_CHECKS]:
+            ms = [chord(ia[k], ib[k], u[k]), chord(ib[k], ia[k], u[k]), chord(ia[k], ic[k], v[k]),
+                  chord(ic[k], ia[k], v[k])]
+            if None not in ms:
+                nu[k], nv[k] = lu[k] / (0.5 * (ms[0] + ms[1])), lv[k] / (0.5 * (ms[2] + ms[3]))
     legs = 0.5 * (nu + nv)
     nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
-    ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
-    ok = ((mmax <= 2.5 * mmin) & (nratio <= MAX_LEG_RATIO) & (ratio <= 3.0) & (np.abs(cosang) <= MAX_COS)
-          & (legs >= 10) & (legs <= 200))
+    ok = rest & (nratio <= MAX_LEG_RATIO) & (legs >= 10) & (legs <= 200)
     score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
              + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]

@@ -135,3 +135,49 @@ def test_a_strongly_foreshortened_corner_still_makes_a_triplet():
     assert corner(130, 40) == 0          # 1.72
     assert corner(137, 70) == 1          # |cos| 0.73 (0.7 refused it)
     assert corner(142, 70) == 0          # |cos| 0.79
+
+
+def _finder_seen_diagonally(m=12.0):
+    """A finder pattern (7 x 7 modules of m px) foreshortened to half along the image diagonal: the
+    row and column runs see the same squashed width, the code's axes do not."""
+    import cv2
+    cells = np.ones((7, 7), np.uint8)
+    cells[1:6, 1:6] = 0
+    cells[2:5, 2:5] = 1
+    big = np.zeros((21, 21), np.uint8)
+    big[7:14, 7:14] = cells                              # 1 = dark, on light
+    img = np.where(cv2.resize(big, (21 * 8, 21 * 8), interpolation=cv2.INTER_NEAREST) > 0, 20, 230).astype(np.uint8)
+    c = 21 * 8 / 2.0
+    d = np.array([1.0, 1.0]) / np.sqrt(2)
+    squash = np.eye(2) - 0.5 * np.outer(d, d)            # half along the diagonal
+    a = (m / 8.0) * squash
+    off = np.array([200.0, 200.0]) - a @ np.array([c, c])
+    out = cv2.warpAffine(img, np.hstack([a, off[:, None]]), (400, 400), flags=cv2.INTER_LINEAR, borderValue=230)
+    return (out < 125).astype(np.uint8), a
+
+
+def test_the_chord_measures_the_module_along_a_diagonally_foreshortened_finder():
+    from qrreader.finders import chord_module
+    dark, a = _finder_seen_diagonally()
+    for axis in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):   # the code's own axes, in the image
+        d = a @ axis
+        true = 8.0 * float(np.hypot(*d))                     # px per module along that axis (8 px a module drawn)
+        got = chord_module(dark, 200.0, 200.0, d, 0, 9.0)
+        assert got is not None and abs(got - true) <= 0.08 * true
+    assert chord_module(np.zeros((400, 400), np.uint8), 200.0, 200.0, np.array([1.0, 0.0]), 0, 9.0) is None
+
+
+@pytest.fixture(scope="module")
+def tilted():
+    """bench/hardcases.py frames of 14 px modules tilted 40 degrees at 1920x1080 (not read at dbd3196;
+    zxing-cpp reads them): frame 7's triplet failed the leg ratio (run-model legs 33 and 18 modules for
+    22), frame 8's corner finder was not the one opposite the longest side in pixels."""
+    from bench import hardcases
+    over = dict(module=14.0, blur=2.0, tilt=40)
+    return [hardcases.make_frame("close", "m14t40", i, size=(1920, 1080), over=over) for i in (7, 8)]
+
+
+def test_a_diagonally_foreshortened_code_makes_its_triplet(tilted, numpy_reader):
+    for frame in tilted:
+        got = [c.text for c in numpy_reader.decode(frame.grey)]
+        assert sorted(got) == sorted(c.text for c in frame.codes)
