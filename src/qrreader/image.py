@@ -37,14 +37,28 @@ def to_grey(image) -> np.ndarray:
     return np.ascontiguousarray(grey)
 
 
+_SAMPLE_PX = 20_000    # frames of 16x this many pixels are sampled first
+_SAMPLE_MARGIN = 8     # grey levels of range above min_range that the sample must show (test_image.py)
+
+
+def _range(grey: np.ndarray):
+    """The 0.5 % and 99.5 % points of the grey levels."""
+    hist = cv2.calcHist([np.ascontiguousarray(grey)], [0], None, [256], [0, 256]).ravel()
+    cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
+    return int(np.searchsorted(cdf, 0.005)), int(np.searchsorted(cdf, 0.995))
+
+
 def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
     """A frame whose grey levels span less than min_range (between the 0.5 % and 99.5 % points: a dark
     or washed-out shot) is stretched to the full range. The threshold offset C is in grey levels, so in
     a frame with 10 levels of contrast nothing would be dark; ZBar likes the contrast too."""
-    hist = cv2.calcHist([grey], [0], None, [256], [0, 256]).ravel()
-    cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
-    lo = int(np.searchsorted(cdf, 0.005))
-    hi = int(np.searchsorted(cdf, 0.995))
+    if grey.size >= 16 * _SAMPLE_PX:
+        # every 4th pixel of every 4th row first: a frame of clearly enough contrast (most) costs 1/16 of
+        # the histogram (1080p: 0.9 -> 0.1 ms); only the others get the exact range below
+        lo, hi = _range(grey[::4, ::4])
+        if hi - lo >= min_range + _SAMPLE_MARGIN:
+            return grey
+    lo, hi = _range(grey)
     if hi - lo >= min_range or hi <= lo:
         return grey
     lut = np.clip((np.arange(256) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
