@@ -23,6 +23,7 @@ class Frame:
     candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
+    bent: bool = False                                 # ReaderOptions.bent_grid
 
 
 @dataclass

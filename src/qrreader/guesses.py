@@ -36,24 +36,24 @@ def timing_count(grey: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float)
 
 def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, sharpen: bool = False):
     """(quad, rendering) pairs to try, most likely first; computed only as far as they are asked for.
-    sharpen: the sharpened crop too (a small code, or one whose timing patterns counted its size)."""
+    sharpen: the sharpened crop and the bent grid too (a small code, or one whose timing patterns counted
+    its size), each where the frame's options ask for it."""
     for how in ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid"):
         yield quad, how
-    if sharpen and not crops_only:
+    if sharpen and frame.sharpened and not crops_only:
         yield quad, "sharpened"       # blurred codes (bench/hardcases.py blur bins; docs/tuning.md)
     # the fourth corner can be misled by perspective or clutter beside the code: other guesses
     for br in quad.other_fourths():
         q = quad.with_fourth(br)
         for how in ("crop",) if crops_only else ("crop", "binarized"):
             yield q, how
-    if not 25 <= quad.size <= 177:
-        return
-    aq = alignment_quad(frame.grey, quad, centres)
-    if aq is None:
-        return
-    frame.candidates.append(aq)
-    for how in ("grid",) if crops_only else ("crop", "grid"):
-        yield aq, how
+    aq = alignment_quad(frame.grey, quad, centres) if 25 <= quad.size <= 177 else None
+    if aq is not None:
+        frame.candidates.append(aq)
+        for how in ("grid",) if crops_only else ("crop", "grid"):
+            yield aq, how
+    if frame.bent and not crops_only:
+        yield quad, "bentgrid"        # curved codes (bench/hardcases.py cylinder bins; docs/tuning.md)
 
 
 def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float = 1,
@@ -78,9 +78,10 @@ def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet,
     if n is None and transition_rate(grey, quad.corners, quad.size) < _MIN_TRANSITIONS:
         frame.stats.rejected["smoother than a code"] += 1
         return None
-    # texture's triplets rarely count a size: the sharpened crop (one more ZBar call) only where a code is likely
+    # texture's triplets rarely count a size: the sharpened crop and the bent grid (a ZBar call each) only
+    # where a code is likely
     for q, how in guesses(frame, quad, centres, crops_only=n is None and quad.size >= _LARGE_UNCOUNTED,
-                          sharpen=frame.sharpened and n is not None):
+                          sharpen=n is not None):
         res = read_quad(frame, q, how, exempt)
         if res is not None:
             return to_result(q, res)
@@ -102,6 +103,8 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         crop = render(frame.grey, quad.corners, quad.size, quad.pol, how)
     except cv2.error:
         return None
+    if crop is None:
+        return None     # a bent grid that the code's patterns do not fit
     if not frame.budget.allow(crop.size, exempt, len(frame.found)):
         return None
     try:

@@ -24,11 +24,11 @@ from .threshold import check_window
 EFFORTS = {
     "thorough": {},
     "balanced": {"lost_finders": False, "faint_when_empty": False, "light_on_dark": False, "lost_third": False,
-                 "sharpened_guess": False, "zbar_budget": 30,
+                 "sharpened_guess": False, "bent_grid": False, "zbar_budget": 30,
                  "zbar_pixels": 2_000_000, "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
-             "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "max_failures": 4,
-             "zbar_budget": 12},
+             "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
+             "max_failures": 4, "zbar_budget": 12},
 }
 
 
@@ -55,6 +55,7 @@ class ReaderOptions:
     faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at half the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
+    bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
     # --- time

@@ -84,7 +84,8 @@ class Reader:
         o = self.options
         grey = stretch_contrast(grey)
         deadline = None if o.deadline_ms is None else t0 + 1e-3 * o.deadline_ms
-        frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline), sharpened=o.sharpened_guess)
+        frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline), sharpened=o.sharpened_guess,
+                      bent=o.bent_grid)
         window = o.window or auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
         outcome = self._run(frame, first, first=True)

@@ -36,6 +36,17 @@ def module_centres(corners: np.ndarray, size: int, mx: np.ndarray, my: np.ndarra
     return cv2.perspectiveTransform(pts, h).reshape(-1, 2)
 
 
+def dark_at(grey: np.ndarray, pts: np.ndarray, inverted: bool = False) -> np.ndarray:
+    """size x size bool array from the module centres pts (size, size, 2), image px: True where the grey
+    there is darker (lighter, inverted) than the mean of the samples around it (max(5, size / 4) modules)."""
+    size = pts.shape[0]
+    vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    k = max(5, size // 4) | 1
+    mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
+    return vals > mean if inverted else vals < mean
+
+
 def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False,
                    register: bool = False) -> np.ndarray:
     """size x size bool array, True where a module is dark (light for an inverted code): grey sampled at
@@ -50,15 +61,11 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
     base = np.stack([mx, my], axis=-1).reshape(-1, 2)
-    k = max(5, size // 4) | 1
     src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
 
     def sample(h, p=base):
-        pts = cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2)
-        vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
-        mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
-        return vals > mean if inverted else vals < mean
+        return dark_at(grey, cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2),
+                       inverted)
 
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
     if not (register and 21 <= size <= 177 and (size - 17) % 4 == 0):
@@ -157,7 +164,12 @@ def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = GRI
     standard has them. ZBar then reads a perfect picture; a damaged, stained or unevenly lit code
     that confuses ZBar's own sampling of a crop, or its finder search, often reads this way (ZBar finds
     the code by its finder patterns first: a stain in one of them hides the whole code from it)."""
-    dark = sample_modules(grey, corners, size, inverted, register=register)
+    return draw_grid(sample_modules(grey, corners, size, inverted, register=register), size, ppm, quiet)
+
+
+def draw_grid(dark: np.ndarray, size: int, ppm: int = GRID_PPM, quiet: int = QUIET) -> np.ndarray:
+    """A sampled module grid (True = dark) drawn as a clean code for ZBar: the function patterns as the
+    standard has them, ppm px a module, a white quiet zone."""
     if 21 <= size <= 177 and (size - 17) % 4 == 0:
         mask, fdark = function_patterns(size)
         dark = np.where(mask, fdark, dark)
@@ -169,16 +181,22 @@ def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = GRI
 
 def render_ppm(how: str) -> int:
     """Pixels a module of a rendering (render's `how`): the grids GRID_PPM, the crops PX_PER_MODULE."""
-    return GRID_PPM if how in ("grid", "plaingrid") else PX_PER_MODULE
+    return GRID_PPM if how in ("grid", "plaingrid", "bentgrid") else PX_PER_MODULE
 
 
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
     "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the module grid sampled, registered on the
-    function patterns and re-rendered clean) or "plaingrid" (the same unregistered). All put the code's
+    function patterns and re-rendered clean), "plaingrid" (the same unregistered) or "bentgrid" (sampled
+    through a grid that bends to the finder and alignment patterns: bent_grid.py; None when they do not
+    fit it). All put the code's
     corners QUIET modules in from the crop's corners, at render_ppm(how) px a module."""
     if how in ("grid", "plaingrid"):
         return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid")
+    if how == "bentgrid":
+        from .bent_grid import bent_dark     # imports this module
+        dark = bent_dark(grey, corners, size, pol)
+        return None if dark is None else draw_grid(dark, size)
     crop = rectify(grey, corners, size, background=0 if pol else 255)
     if pol:
         crop = 255 - crop
