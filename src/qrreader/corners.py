@@ -140,8 +140,6 @@ def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     if x1 - x0 < 5 or y1 - y0 < 5:
         return None
     roi = np.ascontiguousarray(dark[y0:y1, x0:x1] ^ pol)
-    # area and bounding box from the labelling itself: most rejections need no pixel list
-    _, labels, stats, _ = cv2.connectedComponentsWithStats(roi, connectivity=8)
     p = centre[None, :] + (_RING_STEPS * m)[:, None] * uh[None, :]
     ix, iy = np.rint(p[:, 0]).astype(np.int64) - x0, np.rint(p[:, 1]).astype(np.int64) - y0
     ok = (ix >= 0) & (ix < roi.shape[1]) & (iy >= 0) & (iy < roi.shape[0])
@@ -149,8 +147,11 @@ def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     if not ok.any():
         return None
     k = int(np.argmax(ok))
-    seed = labels[iy[k], ix[k]]
-    left, top, bw, bh, area = (int(v) for v in stats[seed])
+    # the seed's 8-connected component, its area and bounding box: a flood fill visits the ring's ~24
+    # modules^2, a labelling of the whole window its ~150 (the same component, its area and box the same: test_corners.py)
+    filled = np.zeros((roi.shape[0] + 2, roi.shape[1] + 2), np.uint8)
+    area, _, _, (left, top, bw, bh) = cv2.floodFill(roi, filled, (int(ix[k]), int(iy[k])), 1, 0, 0,
+                                                    8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
     if not (8 * m * m <= area <= 45 * m * m):     # the ring is 24 modules^2
         return None
     if left == 0 or top == 0 or left + bw == roi.shape[1] or top + bh == roi.shape[0]:
@@ -158,8 +159,8 @@ def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
             return None                              # runs out of the window: merged with other dark
     if check_only:
         return True
-    mask = (labels == seed).astype(np.uint8)
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(np.ascontiguousarray(filled[1:-1, 1:-1]), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
     if not contours:
         return None
     c = max(contours, key=len).reshape(-1, 2)

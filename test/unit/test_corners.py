@@ -1,0 +1,46 @@
+"""Stage 5's finder rings (corners.ring_corners): the ring's component from a flood fill at a seed on it,
+its outer corners from the component's contour."""
+import cv2
+import numpy as np
+import pytest
+
+from qrreader.corners import ring_corners
+
+
+def _finder(m, angle, touch=False):
+    """Binary image (1 = dark) of a finder pattern of m px modules turned by angle about (200, 200), and its
+    true outer corners (TL, TR, BR, BL along the turned axes); touch: a dark bar joined to the ring that runs
+    out of the search window."""
+    k = 16
+    cells = np.ones((7, 7), np.uint8)
+    cells[1:6, 1:6] = 0
+    cells[2:5, 2:5] = 1
+    big = cv2.resize(cells * 255, (7 * k, 7 * k), interpolation=cv2.INTER_NEAREST)
+    rot = cv2.getRotationMatrix2D((3.5 * k, 3.5 * k), -np.degrees(angle), m / k)
+    rot[:, 2] += np.array([200.0, 200.0]) - 3.5 * k
+    img = cv2.warpAffine(big, rot, (400, 400), flags=cv2.INTER_AREA)
+    dark = (img > 127).astype(np.uint8)
+    u = np.array([np.cos(angle), np.sin(angle)])
+    v = np.array([-u[1], u[0]])
+    if touch:
+        p = (np.array([200.0, 200.0]) + 3.2 * m * u).astype(int)
+        cv2.line(dark, tuple(int(x) for x in p), tuple(int(x) for x in p + (12 * m * u).astype(int)), 1, max(2, int(m)))
+    d = 3.5 * m
+    c = np.array([200.0, 200.0])
+    return dark, [c - d * u - d * v, c + d * u - d * v, c + d * u + d * v, c - d * u + d * v], u, v
+
+
+@pytest.mark.parametrize("m,angle", [(4, 0.0), (6, 0.4), (9, 1.1), (12, 2.5)])
+def test_the_ring_gives_the_outer_corners(m, angle):
+    dark, truth, u, v = _finder(m, angle)
+    got = ring_corners(dark, np.array([200.0, 200.0]), m, u, v, 0)
+    assert got is not None and got[1] is not None
+    assert max(np.hypot(*(a - b)) for a, b in zip(got[0], truth)) <= 1.5   # half a pixel of drawing convention
+    assert ring_corners(dark, np.array([200.0, 200.0]), m, u, v, 0, check_only=True) is True
+    # an inverted pattern: light ring on dark, pol 1
+    assert ring_corners(1 - dark, np.array([200.0, 200.0]), m, u, v, 1, check_only=True) is True
+
+
+def test_a_ring_merged_with_dark_that_leaves_the_window_is_refused():
+    dark, _, u, v = _finder(8, 0.3, touch=True)
+    assert ring_corners(dark, np.array([200.0, 200.0]), 8, u, v, 0) is None
