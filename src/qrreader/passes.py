@@ -98,8 +98,8 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         # small modules hold 1:1:3:1:1 only roughly in whole pixels; at twice the size to half a pixel
         plan.append(Pass(0.5, check_odd(2 * (outcome.fit or window)), options.C, "twice the size (small frame)"))
     if not read_modules and not outcome.left and options.C >= 4 and options.faint_when_empty:
-        # nothing at all found: a code of ~20 grey levels sits at the offset (bench/hardcases.py contrast bins)
-        plan.append(Pass(1, window, options.C // 2, "half offset (nothing found)"))
+        # nothing at all found: a code of 10-20 grey levels sits at the offset (bench/hardcases.py contrast bins)
+        plan.append(Pass(1, window, options.C // 4, "quarter offset (nothing found)"))
     plan = plan[:3 if small else 2]
     if plan:
         # around the left-overs only when they are few; around those that look like finders when some do

@@ -13,15 +13,15 @@ def reasons(plan):
     return [p.reason for p in plan]
 
 
-def test_nothing_found_in_a_large_frame_gives_a_half_offset_pass_the_scaled_down_pass_and_the_light_on_dark_pass():
+def test_nothing_found_in_a_large_frame_gives_a_quarter_offset_pass_the_scaled_down_pass_and_the_light_on_dark_pass():
     plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
-    assert reasons(plan) == ["half offset (nothing found)", "scaled down (nothing read)", "light-on-dark offset"]
-    assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 5, None)
+    assert reasons(plan) == ["quarter offset (nothing found)", "scaled down (nothing read)", "light-on-dark offset"]
+    assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 2, None)   # C // 4
     assert plan[1].if_nothing_read and plan[1].scale == 2 and plan[1].window == 91 and plan[1].region is None
 
 
-def test_a_vga_frame_with_nothing_found_gets_the_half_offset_and_the_light_on_dark_pass():
-    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["half offset (nothing found)",
+def test_a_vga_frame_with_nothing_found_gets_the_quarter_offset_and_the_light_on_dark_pass():
+    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["quarter offset (nothing found)",
                                                                                  "light-on-dark offset"]
     assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False))) == [
         "light-on-dark offset"]
@@ -82,7 +82,7 @@ def test_a_given_window_turns_the_fitted_and_size_passes_off():
     plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [3.0], THUMB, 33, ReaderOptions(window=33))
     assert reasons(plan) == ["half offset (faint codes)"]
     plan = plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33))
-    assert reasons(plan) == ["half offset (nothing found)", "light-on-dark offset"]
+    assert reasons(plan) == ["quarter offset (nothing found)", "light-on-dark offset"]
     assert plan[1].window == 33
 
 
