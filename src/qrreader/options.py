@@ -24,7 +24,7 @@ from .threshold import check_window
 EFFORTS = {
     "thorough": {},
     "balanced": {"lost_finders": False, "faint_when_empty": False, "light_on_dark": False, "lost_third": False,
-                 "sharpened_guess": False, "bent_grid": False, "zbar_budget": 30,
+                 "sharpened_guess": False, "bent_grid": False, "small_frame_pixels": 250_000, "zbar_budget": 30,
                  "zbar_pixels": 2_000_000, "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
@@ -50,7 +50,7 @@ class ReaderOptions:
     max_failures: int = 10                # a pass stops after this many triplets that did not read (+2 per code read)
     # --- passes after the first (passes.plan_passes)
     extra_passes: bool = True             # more passes when finder patterns are left over that no code used
-    small_frame_pixels: int = 250_000     # frames up to this size are small: a pass at twice the size, 3 extra passes
+    small_frame_pixels: int = 320_000     # frames up to this size (VGA) are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
     faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at half the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders

@@ -22,6 +22,8 @@ _ROI_MODULES_UNLIKE = 30  # this many when none looks like a finder,
 _ROI_MIN = 96            # at least this many px,
 _ROI_MIN_SIDE = 128      # with box sides powers of two from this (few buffer sizes),
 ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more than this of it
+_READ_SMALL_PIXELS = 250_000  # frames this small get the pass at twice the size after a code read, with
+                              # nothing left over too (VGA not: its median 1.6x for no code, docs/tuning.md)
 LIGHT_ON_DARK_BIAS = 2   # the light-on-dark pass's offset: -2C (-C reads 4 of 21 blurred 2 px codes, -2C 8: docs/tuning.md)
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 
@@ -94,7 +96,7 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
             plan.append(Pass(1, fitc, options.C, "window fitted to codes read"))
     if left and options.C >= 4:
         plan.append(Pass(1, window, options.C // 2, "half offset (faint codes)"))
-    if (left or read_modules) and small and auto and options.extra_passes:
+    if (left or (read_modules and h * w <= _READ_SMALL_PIXELS)) and small and auto and options.extra_passes:
         # small modules hold 1:1:3:1:1 only roughly in whole pixels; at twice the size to half a pixel
         plan.append(Pass(0.5, check_odd(2 * (outcome.fit or window)), options.C, "twice the size (small frame)"))
     if not read_modules and not outcome.left and options.C >= 4 and options.faint_when_empty:

@@ -5,6 +5,7 @@ from qrreader.passes import PassOutcome, Spot, outcome_of, plan_passes
 import numpy as np
 
 VGA, HD, THUMB = (480, 640), (1080, 1920), (300, 400)
+MID = (600, 800)   # not small (0.48 Mpx), too small for the scaled-down pass: the rules of a medium frame
 LIKE = Spot(100.0, 100.0, 2.0, True)
 UNLIKE = Spot(500.0, 300.0, 4.0, False)
 
@@ -21,20 +22,20 @@ def test_nothing_found_in_a_large_frame_gives_a_quarter_offset_pass_the_scaled_d
 
 
 def test_a_vga_frame_with_nothing_found_gets_the_quarter_offset_and_the_light_on_dark_pass():
-    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())) == ["quarter offset (nothing found)",
+    assert reasons(plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())) == ["quarter offset (nothing found)",
                                                                                  "light-on-dark offset"]
-    assert reasons(plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False))) == [
+    assert reasons(plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(faint_when_empty=False))) == [
         "light-on-dark offset"]
-    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(faint_when_empty=False, light_on_dark=False)) == []
+    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(faint_when_empty=False, light_on_dark=False)) == []
 
 
 def test_a_frame_that_read_a_code_and_left_nothing_gets_no_more_passes():
-    assert plan_passes(PassOutcome(), [4.0], VGA, 41, ReaderOptions()) == []
+    assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions()) == []
 
 
 def test_left_overs_that_look_like_finders_and_want_another_window_get_a_fitted_window_and_half_offset():
     out = PassOutcome(1, 121, (LIKE,), 121)
-    plan = plan_passes(out, [], VGA, 41, ReaderOptions())
+    plan = plan_passes(out, [], MID, 41, ReaderOptions())
     assert reasons(plan) == ["window fitted to left-overs", "half offset (faint codes)"]
     assert (plan[0].scale, plan[0].window, plan[0].C) == (1, 121, 10)
     assert (plan[1].window, plan[1].C) == (41, 5)
@@ -47,16 +48,16 @@ def test_a_fitted_window_above_the_largest_is_taken_on_a_scaled_down_frame_witho
 
 
 def test_left_overs_like_no_finder_get_no_fitted_window():
-    plan = plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], VGA, 41, ReaderOptions())
+    plan = plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], MID, 41, ReaderOptions())
     assert reasons(plan) == ["half offset (faint codes)", "light-on-dark offset"]
 
 
 def test_a_frame_that_read_codes_takes_left_overs_like_no_finder_for_texture():
-    assert plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [4.0], VGA, 41, ReaderOptions()) == []
+    assert plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [4.0], MID, 41, ReaderOptions()) == []
 
 
 def test_a_small_offset_c_is_not_halved():
-    plan = plan_passes(PassOutcome(1, None, (LIKE,), 41), [], VGA, 41, ReaderOptions(C=3))
+    plan = plan_passes(PassOutcome(1, None, (LIKE,), 41), [], MID, 41, ReaderOptions(C=3))
     assert reasons(plan) == []
 
 
@@ -74,7 +75,7 @@ def test_a_code_fitted_window_close_to_the_automatic_one_is_not_run():
 def test_small_frames_run_three_extra_passes_at_most_others_two():
     out = PassOutcome(2, 121, (LIKE, UNLIKE), 121)
     assert len(plan_passes(out, [], THUMB, 33, ReaderOptions())) == 3
-    assert reasons(plan_passes(out, [], VGA, 41, ReaderOptions())) == ["window fitted to left-overs",
+    assert reasons(plan_passes(out, [], MID, 41, ReaderOptions())) == ["window fitted to left-overs",
                                                                        "half offset (faint codes)"]
 
 
@@ -88,7 +89,7 @@ def test_a_given_window_turns_the_fitted_and_size_passes_off():
 
 def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
-    assert plan_passes(out, [], VGA, 41, ReaderOptions(extra_passes=False)) == []
+    assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False)) == []
     assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False, faint_when_empty=False,
                                                                 light_on_dark=False)) == []
     assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
@@ -106,7 +107,7 @@ def test_the_first_pass_is_scaled_down_by_a_whole_factor_to_at_most_first_pass_p
     assert (first_pass(HD, ReaderOptions()).scale, first_pass(HD, ReaderOptions()).window) == (1, 91)
     p = first_pass(HD, ReaderOptions(first_pass_pixels=600_000))
     assert (p.scale, p.window, p.reason) == (2, 45, "first, 2x smaller")
-    assert first_pass(VGA, ReaderOptions(first_pass_pixels=600_000)).scale == 1
+    assert first_pass(MID, ReaderOptions(first_pass_pixels=600_000)).scale == 1
     # the scaled-down pass for frames without a code is not run again at the first pass's scale
     assert "scaled down (nothing read)" not in reasons(plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(), 2))
 
@@ -116,34 +117,34 @@ INVERTED = Spot(300.0, 200.0, 2.0, False, 1)
 
 def test_the_light_on_dark_pass_is_the_frame_at_minus_twice_the_offset_for_light_on_dark_patterns_only():
     # test_light_on_dark.py: a 2 px light-on-dark code that C=10 hides and C=-20 reads
-    p = plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())[-1]
-    assert (p.reason, p.scale, p.window, p.C, p.pol, p.region) == ("light-on-dark offset", 1, 41, -20, 1, None)
-    assert plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions(C=7))[-1].C == -14
-    assert all(q.pol is None for q in plan_passes(PassOutcome(), [], VGA, 41, ReaderOptions())[:-1])
+    p = plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())[-1]
+    assert (p.reason, p.scale, p.window, p.C, p.pol, p.region) == ("light-on-dark offset", 1, 51, -20, 1, None)  # auto: 600 / 12
+    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(C=7))[-1].C == -14
+    assert all(q.pol is None for q in plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())[:-1])
     # at the first pass's scale and window
     p = plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(first_pass_pixels=600_000), 2)[-1]
     assert (p.reason, p.scale, p.window) == ("light-on-dark offset", 2, 45)
 
 
 def test_a_normal_finder_left_over_in_a_frame_that_read_nothing_asks_for_no_light_on_dark_pass():
-    assert "light-on-dark offset" in reasons(plan_passes(PassOutcome(1, None, (INVERTED,), 15), [], VGA, 41,
+    assert "light-on-dark offset" in reasons(plan_passes(PassOutcome(1, None, (INVERTED,), 15), [], MID, 41,
                                                          ReaderOptions()))
-    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(1, None, (LIKE,), 15), [], VGA, 41,
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(1, None, (LIKE,), 15), [], MID, 41,
                                                              ReaderOptions()))
-    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(2, None, (INVERTED, LIKE), 15), [], VGA,
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(2, None, (INVERTED, LIKE), 15), [], MID,
                                                              41, ReaderOptions()))
 
 
 def test_a_frame_that_read_codes_gets_the_light_on_dark_pass_only_when_one_is_light_on_dark_and_some_are_left():
     out = PassOutcome(1, None, (UNLIKE,), 15)
-    assert "light-on-dark offset" in reasons(plan_passes(out, [2.0], VGA, 41, ReaderOptions(), 1, True))
-    assert "light-on-dark offset" not in reasons(plan_passes(out, [2.0], VGA, 41, ReaderOptions(), 1, False))
-    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [2.0], VGA, 41, ReaderOptions(), 1, True))
+    assert "light-on-dark offset" in reasons(plan_passes(out, [2.0], MID, 41, ReaderOptions(), 1, True))
+    assert "light-on-dark offset" not in reasons(plan_passes(out, [2.0], MID, 41, ReaderOptions(), 1, False))
+    assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [2.0], MID, 41, ReaderOptions(), 1, True))
 
 
 def test_no_light_on_dark_pass_without_a_positive_offset_or_when_switched_off():
     for o in (ReaderOptions(C=0), ReaderOptions(C=-5), ReaderOptions(light_on_dark=False)):
-        assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [], VGA, 41, o))
+        assert "light-on-dark offset" not in reasons(plan_passes(PassOutcome(), [], MID, 41, o))
 
 
 PAIR = (Spot(615.0, 336.0, 7.4, True), Spot(669.0, 247.0, 6.4, True))   # many/image002: two finders, the third lost
@@ -151,11 +152,11 @@ PAIR = (Spot(615.0, 336.0, 7.4, True), Spot(669.0, 247.0, 6.4, True))   # many/i
 
 def test_two_finder_like_left_overs_in_a_frame_that_read_nothing_get_a_negative_offset_pass_around_them():
     out = PassOutcome(2, None, PAIR, 45)
-    for shape in (VGA, HD):
+    for shape in (MID, HD):
         plan = plan_passes(out, [], shape, 49, ReaderOptions())
         third = [p for p in plan if p.reason == "negative offset (a lost third finder)"]
         assert len(third) == 1 and (third[0].C, third[0].pol, third[0].window, third[0].scale) == (-10, 0, 49, 1)
-    assert plan_passes(out, [], VGA, 49, ReaderOptions())[-1].region is None     # 60 modules: the whole VGA frame
+    assert plan_passes(out, [], MID, 49, ReaderOptions())[-1].region is None     # 60 modules: the whole MID frame
     (x0, y0, x1, y1), = third[0].region                                          # a box of the HD frame
     assert (x1 - x0) * (y1 - y0) < 0.75 * HD[0] * HD[1]
     assert all(x0 + 60 * 6 <= s.x < x1 - 60 * 6 and y0 <= s.y < y1 for s in PAIR)
@@ -163,13 +164,22 @@ def test_two_finder_like_left_overs_in_a_frame_that_read_nothing_get_a_negative_
 
 def test_no_lost_third_pass_after_a_read_code_for_one_pattern_for_mixed_polarities_or_when_switched_off():
     name = "negative offset (a lost third finder)"
-    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [4.0], VGA, 49, ReaderOptions()))
-    assert name not in reasons(plan_passes(PassOutcome(1, None, PAIR[:1], 45), [], VGA, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [4.0], MID, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(1, None, PAIR[:1], 45), [], MID, 49, ReaderOptions()))
     mixed = (PAIR[0], PAIR[1]._replace(pol=1))
-    assert name not in reasons(plan_passes(PassOutcome(2, None, mixed, 45), [], VGA, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, mixed, 45), [], MID, 49, ReaderOptions()))
     unlike = tuple(s._replace(finder_like=False) for s in PAIR)
-    assert name not in reasons(plan_passes(PassOutcome(2, None, unlike, 45), [], VGA, 49, ReaderOptions()))
-    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], VGA, 49,
+    assert name not in reasons(plan_passes(PassOutcome(2, None, unlike, 45), [], MID, 49, ReaderOptions()))
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], MID, 49,
                                            ReaderOptions(lost_third=False)))
-    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], VGA, 49,
+    assert name not in reasons(plan_passes(PassOutcome(2, None, PAIR, 45), [], MID, 49,
                                            ReaderOptions.preset("balanced")))
+
+
+def test_a_vga_frame_is_small_in_thorough_but_not_in_balanced():
+    # bench/hardcases.py (640x480): +34 codes with the pass at twice the size (docs/tuning.md); balanced, the
+    # node's default, keeps VGA out of it (the pass's transient arrays cost the node ~70 MiB at VGA)
+    out = PassOutcome(1, None, (LIKE,), 41)
+    assert "twice the size (small frame)" in reasons(plan_passes(out, [], VGA, 41, ReaderOptions()))
+    assert "twice the size (small frame)" not in reasons(plan_passes(out, [], VGA, 41, ReaderOptions.preset("balanced")))
+    assert "twice the size (small frame)" not in reasons(plan_passes(out, [], MID, 41, ReaderOptions()))
