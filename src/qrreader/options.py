@@ -26,7 +26,7 @@ EFFORTS = {
     "balanced": {"lost_finders": False, "faint_when_empty": False, "light_on_dark": False, "lost_third": False,
                  "sharpened_guess": False, "bent_grid": False, "small_frame_pixels": 250_000, "zbar_budget": 30,
                  "zbar_pixels": 2_000_000, "max_failures": 6},
-    "fast": {"extra_passes": False, "lost_finders": False, "downscale_when_empty": False, "faint_when_empty": False,
+    "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
              "max_failures": 4, "zbar_budget": 12},
 }

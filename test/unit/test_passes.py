@@ -183,3 +183,9 @@ def test_a_vga_frame_is_small_in_thorough_but_not_in_balanced():
     assert "twice the size (small frame)" in reasons(plan_passes(out, [], VGA, 41, ReaderOptions()))
     assert "twice the size (small frame)" not in reasons(plan_passes(out, [], VGA, 41, ReaderOptions.preset("balanced")))
     assert "twice the size (small frame)" not in reasons(plan_passes(out, [], MID, 41, ReaderOptions()))
+
+
+def test_fast_reads_a_large_frame_that_read_nothing_scaled_down_and_nothing_else():
+    # the BoofCV dev half at 1080p: fast 451 -> 461 codes (docs/tuning.md); close-up codes of 30 px modules
+    assert reasons(plan_passes(PassOutcome(), [], HD, 89, ReaderOptions.preset("fast"))) == ["scaled down (nothing read)"]
+    assert plan_passes(PassOutcome(), [], MID, 51, ReaderOptions.preset("fast")) == []
