@@ -72,7 +72,8 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
 
     def flat(q):
-        return cv2.perspectiveTransform(np.asarray(q, np.float32).reshape(-1, 1, 2), h).reshape(-1, 2).astype(np.float64)
+        pts = np.asarray(q, np.float32).reshape(-1, 1, 2)
+        return cv2.perspectiveTransform(pts, h).reshape(-1, 2).astype(np.float64)
 
     pts, img = [], []
     m = float(np.hypot(*(corners[1] - corners[0])) + np.hypot(*(corners[3] - corners[0]))) / (2 * n)

@@ -148,7 +148,7 @@ def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
         return None
     k = int(np.argmax(ok))
     # the seed's 8-connected component, its area and bounding box: a flood fill visits the ring's ~24
-    # modules^2, a labelling of the whole window its ~150 (the same component, its area and box the same: test_corners.py)
+    # modules^2, a labelling of the whole window its ~150 (the same component: test_corners.py)
     filled = np.zeros((roi.shape[0] + 2, roi.shape[1] + 2), np.uint8)
     area, _, _, (left, top, bw, bh) = cv2.floodFill(roi, filled, (int(ix[k]), int(iy[k])), 1, 0, 0,
                                                     8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
@@ -234,7 +234,8 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
     nu, nv = np.hypot(*u) / max(mu_len, 1e-6), np.hypot(*v) / max(mv_len, 1e-6)
     if max(nu, nv) > _RUNS_DISAGREE * min(nu, nv):
         # both legs are size - 7 modules: the run model misjudged a diagonal foreshortening, the chords do not
-        ms = [chord_module(dark, fp.x[i], fp.y[i], d, pol, fp.module[i]) for i, d in ((tl, u), (tr, u), (tl, v), (bl, v))]
+        ms = [chord_module(dark, fp.x[i], fp.y[i], d, pol, fp.module[i])
+              for i, d in ((tl, u), (tr, u), (tl, v), (bl, v))]
         if None not in ms:
             nu, nv = np.hypot(*u) / (0.5 * (ms[0] + ms[1])), np.hypot(*v) / (0.5 * (ms[2] + ms[3]))
     between = 0.5 * (nu + nv)

@@ -304,8 +304,8 @@ def _score(fp: FinderPatterns, tri: np.ndarray, dark: np.ndarray | None = None):
     second = np.argsort(opp, axis=1, kind="stable")[:, 1]
     alt = np.nonzero(np.take_along_axis(opp, second[:, None], 1)[:, 0] >= ALT_CORNER * opp.max(axis=1))[0]
     if len(alt):
-        tri, p, mod = tri[np.r_[np.arange(len(tri)), alt]], p[np.r_[np.arange(len(p)), alt]], mod[np.r_[np.arange(len(mod)), alt]]
-        corner = np.r_[corner, second[alt]]
+        keep = np.r_[np.arange(len(tri)), alt]
+        tri, p, mod, corner = tri[keep], p[keep], mod[keep], np.r_[corner, second[alt]]
     t = np.arange(len(tri))
     a = p[t, corner]
     b = p[t, (corner + 1) % 3]
