@@ -162,7 +162,21 @@ def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np
 
 
 def _leg_crosses_gap(dark, a, b, c, m, pol, samples):
-    """_legs_cross_gap for one leg a -> b of each row (c: the third pattern, on the code's side)."""
+    """_legs_cross_gap for one leg a -> b of each row (c: the third pattern, on the code's side). A leg of
+    more modules than samples gets a sample a module: sparser, the timing line's light modules lined up
+    into false bands (high_version/image010 at 1080p, a 170-module leg: its triplet was never made)."""
+    mods = np.hypot(*(b - a).T) / np.maximum(m, 1e-6)
+    need = np.where(mods > samples, samples * np.ceil(mods / samples), samples).astype(np.int64)
+    if np.all(need == samples):
+        return _leg_gap(dark, a, b, c, m, pol, samples)
+    out = np.zeros(len(a), bool)
+    for k in np.unique(need):
+        i = np.nonzero(need == k)[0]
+        out[i] = _leg_gap(dark, a[i], b[i], c[i], m[i], pol[i], int(k))
+    return out
+
+
+def _leg_gap(dark, a, b, c, m, pol, samples):
     h, w = dark.shape
     flat = dark.ravel()
     n = len(a)

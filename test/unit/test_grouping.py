@@ -181,3 +181,46 @@ def test_a_diagonally_foreshortened_code_makes_its_triplet(tilted, numpy_reader)
     for frame in tilted:
         got = [c.text for c in numpy_reader.decode(frame.grey)]
         assert sorted(got) == sorted(c.text for c in frame.codes)
+
+
+def _long_leg(seed, band=None):
+    """Binary image of the top edge of a version 33 code, 5 px modules: three finder centres 142 modules apart
+    (TL, TR, BL), the rows at 3.5 and 5 modules below the TL-TR leg random data (a quarter dark), the timing
+    row alternating;
+    band: (first, last) modules of a light band across all three rows (a quiet zone between two codes)."""
+    from qrreader.finders import FinderPatterns
+    m, n = 5.0, 142
+    rng = np.random.default_rng(seed)
+    dark = np.zeros((1000, 1000), np.uint8)
+    x0, y0 = 50.0, 50.0
+    cols = np.arange(n + 8)
+    data = lambda: (rng.random(n + 8) < 0.25).astype(np.uint8)      # sparse dark data: long light runs
+    for row, cells in ((3, data()), (4, data()), (6, (cols + 1) % 2)):
+        if band is not None:
+            cells = cells.copy()
+            cells[band[0]:band[1]] = 0
+        for c, v in zip(cols, cells):
+            y, x = int(y0 + (row - 3) * m), int(x0 + (c - 3) * m)
+            dark[y:y + int(m), max(x, 0):x + int(m)] = v
+    pts = np.array([[x0, y0], [x0 + n * m, y0], [x0, y0 + n * m]])
+    fp = FinderPatterns(pts[:, 0], pts[:, 1], np.full(3, m), np.full(3, m), np.zeros(3, np.uint8), np.full(3, 10))
+    return dark, fp
+
+
+def test_a_long_leg_is_sampled_a_module_apart_so_the_timing_row_makes_no_band():
+    """high_version/image010 fitted to 1080p: a 170-module leg sampled 64 times met light modules of the
+    timing row and the data rows at a few samples running, a 'band'; its triplet was never made (zxing-cpp
+    read the code). Here the samples fall ~2 modules apart, all on the timing row's light modules."""
+    from qrreader.grouping import _leg_crosses_gap, _leg_gap
+    i = np.array([0])
+    sparse = 0
+    for seed in range(30):
+        dark, fp = _long_leg(seed)
+        p = np.stack([fp.x, fp.y], axis=1)
+        assert not _leg_crosses_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0]
+        # 64 samples, ~2 modules apart: every one on the timing row's light modules
+        sparse += bool(_leg_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0])
+    assert sparse >= 20
+    dark, fp = _long_leg(0, band=(80, 88))                  # 8 light modules across: a real gap
+    p = np.stack([fp.x, fp.y], axis=1)
+    assert _leg_crosses_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0]
