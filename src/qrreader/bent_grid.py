@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 
 from .rectify import alignment_positions, dark_at
-from .templates import ALIGNMENT_CELLS, FINDER_CELLS, draw_pattern
+from .templates import ALIGNMENT_CELLS, FINDER_CELLS, draw_pattern, match_near
 
 SEARCH = 2.0       # modules around the predicted centre where an alignment pattern is looked for
 FINDER_SEARCH = 1.5
@@ -48,21 +48,6 @@ def spline_at(model, q: np.ndarray) -> np.ndarray:
     return _kernel(np.linalg.norm(q[:, None] - p[None], axis=2)) @ s[:k] + s[k] + q @ s[k + 1:]
 
 
-def _match(grey, cells, pred, m, angle, pol, search):
-    """(centre, correlation) of the best match of the pattern within `search` modules of pred."""
-    tmpl = draw_pattern(cells, m, angle, pol)
-    r = int(np.ceil(search * m + tmpl.shape[0] / 2))
-    x0, y0 = int(pred[0]) - r, int(pred[1]) - r
-    x1, y1 = int(pred[0]) + r + 1, int(pred[1]) + r + 1
-    h, w = grey.shape
-    if x0 < 0 or y0 < 0 or x1 > w or y1 > h:
-        return None, 0.0
-    res = cv2.matchTemplate(grey[y0:y1, x0:x1], tmpl, cv2.TM_CCOEFF_NORMED)
-    _, best, _, loc = cv2.minMaxLoc(res)
-    # the template's centre, pixel centres at integer coordinates
-    return np.array([x0 + loc[0] + (tmpl.shape[1] - 1) / 2.0, y0 + loc[1] + (tmpl.shape[0] - 1) / 2.0]), best
-
-
 def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
     """(module centres (size, size, 2) image px, fit) of a code with these outer corners (TL, TR, BR, BL;
     they only start the search). fit: the patterns' mean correlation, 0 for each not found, which is
@@ -79,18 +64,23 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
     m = float(np.hypot(*(corners[1] - corners[0])) + np.hypot(*(corners[3] - corners[0]))) / (2 * n)
     u = corners[1] - corners[0]
     angle = float(np.arctan2(u[1], u[0]))
-    targets = [(FINDER_CELLS, np.array(t), FINDER_SEARCH) for t in ((3.5, 3.5), (n - 3.5, 3.5), (3.5, n - 3.5))]
+    finder, alignment = (draw_pattern(cells, m, angle, pol) for cells in (FINDER_CELLS, ALIGNMENT_CELLS))
+    targets = [(finder, np.array(t), FINDER_SEARCH) for t in ((3.5, 3.5), (n - 3.5, 3.5), (3.5, n - 3.5))]
     pos = alignment_positions(n)
     corner_cells = ((6, 6), (6, pos[-1]), (pos[-1], 6)) if pos else ()
     align = [np.array([c + 0.5, r + 0.5]) for r in pos for c in pos if (r, c) not in corner_cells]
     align.sort(key=lambda t: float(np.hypot(*(t - 3.5))))
-    targets += [(ALIGNMENT_CELLS, t, SEARCH) for t in align]
+    targets += [(alignment, t, SEARCH) for t in align]
     model, found, corr = None, 0, 0.0
-    for cells, t, search in targets:
+    for tmpl, t, search in targets:
         pred = flat(t)[0] + spline_at(model, t[None])[0]
-        c, best = _match(grey, cells, pred, m, angle, pol, search)
-        if c is None or best < MIN_MATCH:
+        r = int(np.ceil(search * m + tmpl.shape[0] / 2))
+        match = match_near(grey, tmpl, pred, r, 2 * r + 1)       # centred on pred's pixel
+        if match is None or match[2] < MIN_MATCH:
             continue
+        # the template's centre, pixel centres at integer coordinates
+        c = np.array([match[0] + (tmpl.shape[1] - 1) / 2.0, match[1] + (tmpl.shape[0] - 1) / 2.0])
+        best = match[2]
         pts.append(t)
         img.append(c)
         found += 1

@@ -17,7 +17,7 @@ import numpy as np
 from .finders import FinderPatterns, chord_module
 from .geometry import intersect
 from .grouping import Triplet
-from .templates import ALIGNMENT_CELLS, draw_pattern
+from .templates import ALIGNMENT_CELLS, draw_pattern, match_near
 
 
 @dataclass
@@ -311,21 +311,11 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
         return None
     u = quad.corners[1] - quad.corners[0]
     tmpl = draw_pattern(ALIGNMENT_CELLS, m, float(np.arctan2(u[1], u[0])), quad.pol)
-    r = int(np.ceil(4 * m + tmpl.shape[0] / 2))
-    x0, y0 = int(pred[0]) - r, int(pred[1]) - r
-    x1, y1 = int(pred[0]) + r, int(pred[1]) + r
-    hh, ww = grey.shape
-    if x0 < 0 or y0 < 0 or x1 > ww or y1 > hh:
+    match = match_near(grey, tmpl, pred, int(np.ceil(4 * m + tmpl.shape[0] / 2)))
+    if match is None or match[2] < 0.3:
         return None
-    roi = grey[y0:y1, x0:x1]
-    if roi.shape[0] < tmpl.shape[0] or roi.shape[1] < tmpl.shape[1]:
-        return None
-    res = cv2.matchTemplate(roi, tmpl, cv2.TM_CCOEFF_NORMED)
-    _, best, _, loc = cv2.minMaxLoc(res)
-    if best < 0.3:
-        return None
-    ax = x0 + loc[0] + tmpl.shape[1] / 2.0
-    ay = y0 + loc[1] + tmpl.shape[0] / 2.0
+    ax = match[0] + tmpl.shape[1] / 2.0
+    ay = match[1] + tmpl.shape[0] / 2.0
     mod = np.array([[3.5, 3.5], [n - 3.5, 3.5], [3.5, n - 3.5], [n - 6.5, n - 6.5]], np.float32)
     img = np.array([centres[0], centres[1], centres[2], [ax, ay]], np.float32)
     try:

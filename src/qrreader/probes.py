@@ -12,7 +12,7 @@ import numpy as np
 
 from .corners import ring_corners
 from .rectify import homography
-from .templates import FINDER_CELLS, draw_pattern
+from .templates import FINDER_CELLS, draw_pattern, match_near
 
 
 def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) -> int | None:
@@ -90,11 +90,10 @@ def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: i
         tmpl = draw_pattern(FINDER_CELLS, m, angle, pol)
         if templates is not None:
             templates[key] = tmpl
-    res = cv2.matchTemplate(grey[y0:y0 + 2 * r, x0:x0 + 2 * r], tmpl, cv2.TM_CCOEFF_NORMED)
-    _, best, _, loc = cv2.minMaxLoc(res)
+    mx, my, best = match_near(grey, tmpl, at, r)
     if best < 0.5:
         return None
-    return np.array([x0 + loc[0] + side / 2.0, y0 + loc[1] + side / 2.0])
+    return np.array([mx + side / 2.0, my + side / 2.0])
 
 
 FINDER_LIKE_PX = 6.0

@@ -30,3 +30,18 @@ def draw_pattern(cells: np.ndarray, m: float, angle: float, pol: int) -> np.ndar
     side = max(int(round(n * m)), n)
     t = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
     return 255 - t if pol else t
+
+
+def match_near(grey: np.ndarray, tmpl: np.ndarray, at, r: int, side: int | None = None):
+    """(x, y of the best match's top-left pixel, its normalised correlation) of a template in the square
+    window from at - r px, `side` px wide (default 2r); None when the window leaves the image or is smaller
+    than the template. Shared by the searches for a pattern near where geometry puts it
+    (probes.finder_near, corners.alignment_quad, bent_grid)."""
+    side = 2 * r if side is None else side
+    x0, y0 = int(at[0]) - r, int(at[1]) - r
+    th, tw = tmpl.shape
+    if x0 < 0 or y0 < 0 or x0 + side > grey.shape[1] or y0 + side > grey.shape[0] or side < max(th, tw):
+        return None
+    res = cv2.matchTemplate(grey[y0:y0 + side, x0:x0 + side], tmpl, cv2.TM_CCOEFF_NORMED)
+    _, best, _, loc = cv2.minMaxLoc(res)
+    return x0 + loc[0], y0 + loc[1], best
