@@ -34,13 +34,14 @@ def timing_count(grey: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float)
     return timing_size(grey, centres, mod, int(fp.pol[t.tl]))
 
 
-def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, sharpen: bool = False):
+def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, likely: bool = False):
     """(quad, rendering) pairs to try, most likely first; computed only as far as they are asked for.
-    sharpen: the sharpened crop and the bent grid too (a small code, or one whose timing patterns counted
-    its size), each where the frame's options ask for it."""
+    likely: a code is likely here (a small one, or one whose timing patterns counted its size), so the
+    sharpened crop is worth its ZBar call too, where the frame's options ask for it. The bent grid, last,
+    is gated by its own fit to the code's patterns (bent_grid.MIN_FIT)."""
     for how in ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid"):
         yield quad, how
-    if sharpen and frame.sharpened and not crops_only:
+    if likely and frame.sharpened and not crops_only:
         yield quad, "sharpened"       # blurred codes (bench/hardcases.py blur bins; docs/tuning.md)
     # the fourth corner can be misled by perspective or clutter beside the code: other guesses
     for br in quad.other_fourths():
@@ -78,10 +79,9 @@ def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet,
     if n is None and transition_rate(grey, quad.corners, quad.size) < _MIN_TRANSITIONS:
         frame.stats.rejected["smoother than a code"] += 1
         return None
-    # texture's triplets rarely count a size: the sharpened crop and the bent grid (a ZBar call each) only
-    # where a code is likely
+    # texture's triplets rarely count a size: the sharpened crop (one more ZBar call) only where a code is likely
     for q, how in guesses(frame, quad, centres, crops_only=n is None and quad.size >= _LARGE_UNCOUNTED,
-                          sharpen=n is not None):
+                          likely=n is not None):
         res = read_quad(frame, q, how, exempt)
         if res is not None:
             return to_result(q, res)

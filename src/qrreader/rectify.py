@@ -64,8 +64,8 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
 
     def sample(h, p=base):
-        return dark_at(grey, cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2),
-                       inverted)
+        pts = cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2)
+        return dark_at(grey, pts, inverted)
 
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
     if not (register and 21 <= size <= 177 and (size - 17) % 4 == 0):
@@ -186,15 +186,15 @@ def render_ppm(how: str) -> int:
 
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
-    "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the module grid sampled, registered on the
-    function patterns and re-rendered clean), "plaingrid" (the same unregistered) or "bentgrid" (sampled
-    through a grid that bends to the finder and alignment patterns: bent_grid.py; None when they do not
-    fit it). All put the code's
-    corners QUIET modules in from the crop's corners, at render_ppm(how) px a module."""
+    "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the
+    module grid sampled, registered on the function patterns and re-rendered clean), "plaingrid" (the same
+    unregistered) or "bentgrid" (sampled through a grid that bends to the finder and alignment patterns,
+    bent_grid.py; None when they do not fit it). All put the code's corners QUIET modules in from the
+    crop's corners, at render_ppm(how) px a module."""
     if how in ("grid", "plaingrid"):
         return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid")
     if how == "bentgrid":
-        from .bent_grid import bent_dark     # imports this module
+        from .bent_grid import bent_dark     # here, not at the top: bent_grid imports rectify
         dark = bent_dark(grey, corners, size, pol)
         return None if dark is None else draw_grid(dark, size)
     crop = rectify(grey, corners, size, background=0 if pol else 255)
