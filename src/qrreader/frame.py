@@ -7,9 +7,20 @@ import numpy as np
 
 from .budget import ZBarBudget
 from .finders import FinderPatterns
+from .geometry import inside_many
 from .probes import finder_like
 from .stats import FrameStats
 from .zbar import ZBar
+
+
+# a pattern inside a read code at under this share of its module belongs to a code inside it (a "double QR":
+# zxing-cpp's qrcode-2/16.webp, test_reader.py), not to the code read
+_OWN_MODULE = 0.5
+
+
+def covered(code, centres: np.ndarray, modules: np.ndarray) -> np.ndarray:
+    """Which patterns (centres and modules in frame pixels) a read code covers: inside it, at its scale."""
+    return inside_many(code.corners, centres) & (modules >= _OWN_MODULE * code.module_size)
 
 
 @dataclass
@@ -44,6 +55,10 @@ class PassState:
             fp = self.fp
             self._like[k] = finder_like(self.small, self.dark, (fp.x[k], fp.y[k]), float(fp.module[k]), int(fp.pol[k]))
         return self._like[k]
+
+    def cover(self, code) -> None:
+        """Mark the patterns a code read covers as used (not necessarily its triplet's: guesses.code_order)."""
+        self.used |= set(np.nonzero(covered(code, self.centres, self.fp.module * self.scale))[0].tolist())
 
     def left_over(self) -> list:
         """Indices of the patterns that no code read has used."""

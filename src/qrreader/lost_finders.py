@@ -16,7 +16,7 @@ import numpy as np
 
 from .finders import FinderPatterns
 from .frame import Frame, PassState
-from .geometry import inside, inside_many
+from .geometry import inside
 from .grouping import Triplet
 from .guesses import read_triplet
 from .passes import MAX_LEFT_OVER
@@ -124,7 +124,7 @@ def complete_pairs(frame: Frame, ps: PassState) -> None:
             if code is None or any(c.data == code.data and inside(c.corners, code.center) for c in frame.found):
                 continue
             frame.found.append(code)
-            ps.used |= set(np.nonzero(inside_many(code.corners, ps.centres))[0].tolist())
+            ps.cover(code)
             break
 
 

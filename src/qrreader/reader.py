@@ -17,8 +17,8 @@ from .backends import open_backend
 from .budget import ZBarBudget
 from .corners import Quad
 from .finders import FinderPatterns, find_patterns
-from .frame import Frame, PassState
-from .geometry import inside, inside_many
+from .frame import Frame, PassState, covered
+from .geometry import inside
 from .grouping import find_triplets
 from .guesses import UNCOUNTED, read_triplet, timing_count
 from .image import stretch_contrast, to_grey
@@ -122,10 +122,10 @@ class Reader:
         t1 = time.perf_counter()
         if frame.found and len(fp):
             # patterns inside codes already read (an earlier pass) can only make the same codes again
-            c = np.stack([fp.x, fp.y], axis=1) * scale
+            c, m = np.stack([fp.x, fp.y], axis=1) * scale, fp.module * scale
             inside_ = np.zeros(len(fp), bool)
             for code in frame.found:
-                inside_ |= inside_many(code.corners, c)
+                inside_ |= covered(code, c, m)
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
         # ps.used grows as codes are read: the triplets not tested yet skip the finders in them
@@ -223,8 +223,7 @@ class Reader:
             if any(c.data == code.data and inside(c.corners, code.center) for c in found):
                 continue
             found.append(code)
-            # the finders this code covers (not necessarily the triplet's: see guesses.code_order)
-            ps.used |= set(np.nonzero(inside_many(code.corners, ps.centres))[0].tolist())
+            ps.cover(code)
 
 
 _default: Optional[Reader] = None

@@ -240,3 +240,15 @@ def test_small_frame_that_read_a_code_tries_a_window_fitted_to_its_module(numpy_
     passes = numpy_reader.last_stats.passes
     assert (passes[0].reason, passes[0].scale, passes[0].window) == ("first", 1, 33)   # the automatic window
     assert ("window fitted to codes read", 1, 19) in [(p.reason, p.scale, p.window) for p in passes[1:]]
+
+
+@pytest.mark.parametrize("outer_scale,inner_scale", [(8, 2), (10, 3)])
+def test_a_code_inside_a_code_is_read_too(numpy_reader, outer_scale, inner_scale):
+    # a "double QR" (zxing's qrcode-2/16.png): the inner code's finders lie inside the outer code read first,
+    # at under half its module, so they stay left over for their own triplet (frame.covered)
+    outer = render("OUTER CODE http://example.com/outer", scale=outer_scale, border=4, error="h", version=5)
+    inner = render("inner", scale=inner_scale, border=1, version=1)
+    img = outer.copy()
+    y0, x0 = (outer.shape[0] - inner.shape[0]) // 2, (outer.shape[1] - inner.shape[1]) // 2
+    img[y0:y0 + inner.shape[0], x0:x0 + inner.shape[1]] = inner
+    assert sorted(c.text for c in numpy_reader.decode(img)) == ["OUTER CODE http://example.com/outer", "inner"]

@@ -55,3 +55,10 @@ def test_backends_give_identical_results_on_every_test_photo(numpy_reader, openc
         a = [(c.text, c.data, c.corners.tolist(), c.inverted) for c in numpy_reader.decode(img)]
         b = [(c.text, c.data, c.corners.tolist(), c.inverted) for c in opencl_reader.decode(img)]
         assert a == b, case["file"]
+
+
+def test_grid_at_the_other_fourth_corner(numpy_reader):
+    # zxing-cpp's qrcode-2/#1086.png: its first fourth corner falls outside the frame (the code is cut at the
+    # bottom); the other one reads only as a re-rendered grid (guesses.guesses)
+    codes = numpy_reader.decode(load_image(DATA / "zxing" / "cpp_qrcode-2_1086.png"))
+    assert [c.text for c in codes] == ["H15-03-34"]
