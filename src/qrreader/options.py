@@ -16,19 +16,19 @@ from typing import Optional
 
 from . import scan as _scan
 from .backends import BACKENDS
-from .threshold import check_window
+from .threshold import MAX_WINDOW, auto_window, check_window
 
 
 # What each effort level changes from the defaults (= "thorough", today's reader): how much work a frame gets.
 # A time bound is deadline_ms, apart (the node sets one). Measured: README, "How fast it reads"; bench/front.py.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "faint_when_empty": False, "light_on_dark": False, "lost_third": False,
-                 "sharpened_guess": False, "bent_grid": False, "small_frame_pixels": 250_000, "zbar_budget": 30,
-                 "zbar_pixels": 2_000_000, "max_failures": 6},
-    "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False,
+    "balanced": {"lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False, "light_on_dark": False,
+                 "lost_third": False, "sharpened_guess": False, "bent_grid": False, "small_frame_pixels": 250_000,
+                 "zbar_budget": 30, "zbar_pixels": 2_000_000, "max_failures": 6},
+    "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-             "max_failures": 4, "zbar_budget": 12},
+             "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61},
 }
 
 
@@ -40,6 +40,7 @@ class ReaderOptions:
     device: Optional[str] = None          # OpenCL device: "gpu", "cpu", "P:D" or part of its name; None: $QRREADER_OPENCL_DEVICE
     # --- threshold and finder scan
     window: Optional[int] = None          # threshold window, odd px 3..255; None: 1/12 of the shorter side (33 at least), and fitted passes
+    largest_auto_window: int = 255        # the automatic window at most this (px; fast: 61, docs/tuning.md)
     C: int = 10                           # threshold offset: a pixel is dark below its window mean - C (grey levels)
     tol_module: int = _scan.DEFAULT_TOL_MODULE   # outer runs within 1 -+ tol/10 modules
     tol_centre: int = _scan.DEFAULT_TOL_CENTRE   # centre run within 3 -+ tol/10 modules
@@ -52,7 +53,8 @@ class ReaderOptions:
     extra_passes: bool = True             # more passes when finder patterns are left over that no code used
     small_frame_pixels: int = 320_000     # frames up to this size (VGA) are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
-    faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at half the offset C
+    narrow_when_empty: bool = True        # a frame with an automatic window over 61 px and no code read: again with 41 px at C / 2
+    faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at a quarter of the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
@@ -80,9 +82,15 @@ class ReaderOptions:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.window is not None:
             object.__setattr__(self, "window", check_window(self.window))
+        if not 15 <= int(self.largest_auto_window) <= MAX_WINDOW:
+            raise ValueError(f"largest_auto_window must be in 15..{MAX_WINDOW}, got {self.largest_auto_window!r}")
         for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
-                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels"):
+                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels", "largest_auto_window"):
             object.__setattr__(self, name, int(getattr(self, name)))
+
+    def auto_window(self, height: int, width: int) -> int:
+        """The threshold window of a frame of this size: the given one, else threshold.auto_window's."""
+        return self.window or auto_window(height, width, largest=self.largest_auto_window)
 
     def replace(self, **overrides) -> "ReaderOptions":
         """A copy with some options changed (unknown names raise TypeError, naming them)."""

@@ -13,7 +13,7 @@ from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from .threshold import MAX_WINDOW, auto_window
+from .threshold import MAX_WINDOW
 
 FIRST_SHARE = 1.0        # of the ZBar budget: the first pass may spend all of it,
 EXTRA_SHARE = 0.5        # each extra pass half (false triplets of one pass must not starve the next)
@@ -25,6 +25,8 @@ ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more t
 _READ_SMALL_PIXELS = 250_000  # frames this small get the pass at twice the size after a code read, with
                               # nothing left over too (VGA not: its median 1.6x for no code, docs/tuning.md)
 LIGHT_ON_DARK_BIAS = 2   # the light-on-dark pass's offset: -2C (-C reads 4 of 21 blurred 2 px codes, -2C 8: docs/tuning.md)
+NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one),
+_NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this many times as wide
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 
 
@@ -66,7 +68,7 @@ def first_pass(shape, options) -> Pass:
     f = 1
     if options.first_pass_pixels:
         f = max(1, int(np.ceil(np.sqrt(h * w / options.first_pass_pixels))))
-    window = options.window or auto_window(h // f, w // f)
+    window = options.auto_window(h // f, w // f)
     return Pass(f, window, options.C, "first" if f == 1 else f"first, {f}x smaller", share=FIRST_SHARE)
 
 
@@ -113,6 +115,10 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it
         plan.append(Pass(f, check_odd(min(h, w) // f // 6), options.C, "scaled down (nothing read)",
                          if_nothing_read=True))
+    if auto and options.narrow_when_empty and window > _NARROW_ABOVE * NARROW_WINDOW and first_scale == 1:
+        # a large frame's window holds clutter that outweighs a faint code's few levels (bench/hardcases.py
+        # contrast bins at 1920x1080; docs/tuning.md)
+        plan.append(Pass(1, NARROW_WINDOW, options.C // 2, "narrow window (nothing read)", if_nothing_read=True))
     lod = light_on_dark(read_modules, read_inverted, outcome, shape, options, first_scale)
     if lod is not None:
         plan.append(lod)
@@ -150,7 +156,7 @@ def light_on_dark(read_modules, read_inverted: bool, outcome: PassOutcome, shape
     if not read_modules and any(s.finder_like and s.pol == 0 for s in spots):
         return None
     h, w = shape
-    fw = options.window or auto_window(int(h // first_scale), int(w // first_scale))
+    fw = options.auto_window(int(h // first_scale), int(w // first_scale))
     return Pass(first_scale, fw, -LIGHT_ON_DARK_BIAS * options.C, "light-on-dark offset", pol=1)
 
 

@@ -27,7 +27,6 @@ from .options import ReaderOptions
 from .passes import MAX_LEFT_OVER, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes
 from .result import QRCode
 from .stats import FrameStats, PassStats
-from .threshold import auto_window
 from .zbar import ZBar
 
 _TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
@@ -86,7 +85,7 @@ class Reader:
         deadline = None if o.deadline_ms is None else t0 + 1e-3 * o.deadline_ms
         frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline), sharpened=o.sharpened_guess,
                       bent=o.bent_grid)
-        window = o.window or auto_window(*grey.shape)
+        window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
         outcome = self._run(frame, first, first=True)
         for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,

@@ -14,13 +14,14 @@ import numpy as np
 MAX_WINDOW = 255  # window sums stay below 2**24, exact in float32 and int32
 
 
-def auto_window(height: int, width: int, minimum: int = 33) -> int:
+def auto_window(height: int, width: int, minimum: int = 33, largest: int = MAX_WINDOW) -> int:
     """Window for an image size: the thesis's 33 px at least, 1/12 of the shorter side above that, so
     that large modules (the 3x3 finder centre) still sit inside one window. Measured on the zxing sets and
     generated perspective codes: 1/8 loses small blurred modules, 1/16 large ones; the reader's second
-    pass with a window fitted to left-over finder patterns covers both ends."""
+    pass with a window fitted to left-over finder patterns covers both ends. largest: at most this
+    (ReaderOptions.largest_auto_window)."""
     w = max(minimum, int(round(min(height, width) / 12.0)))
-    w = min(w, MAX_WINDOW)
+    w = min(w, largest, MAX_WINDOW)
     return w | 1  # odd
 
 

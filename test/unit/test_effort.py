@@ -26,9 +26,9 @@ def test_an_effort_is_a_preset_that_overrides_change():
 
 
 @pytest.mark.parametrize("bad, err", [(dict(effort="quick"), ValueError), (dict(deadline_ms=0), ValueError),
-                                      (dict(zbar_calls=3), TypeError)])
+                                      (dict(zbar_calls=3), TypeError), (dict(largest_auto_window=7), ValueError)])
 def test_bad_options_are_refused_by_name(bad, err):
-    with pytest.raises(err, match="quick|deadline_ms|zbar_calls"):
+    with pytest.raises(err, match="quick|deadline_ms|zbar_calls|largest_auto_window"):
         qrreader.Reader(backend="numpy", **bad)
 
 

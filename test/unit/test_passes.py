@@ -14,11 +14,24 @@ def reasons(plan):
     return [p.reason for p in plan]
 
 
-def test_nothing_found_in_a_large_frame_gives_a_quarter_offset_pass_the_scaled_down_pass_and_the_light_on_dark_pass():
+def test_nothing_found_in_a_large_frame_gives_quarter_offset_scaled_down_narrow_window_and_light_on_dark_passes():
     plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
-    assert reasons(plan) == ["quarter offset (nothing found)", "scaled down (nothing read)", "light-on-dark offset"]
+    assert reasons(plan) == ["quarter offset (nothing found)", "scaled down (nothing read)",
+                             "narrow window (nothing read)", "light-on-dark offset"]
     assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 2, None)   # C // 4
     assert plan[1].if_nothing_read and plan[1].scale == 2 and plan[1].window == 91 and plan[1].region is None
+    # bench/hardcases.py contrast bins at 1920x1080: clutter in an 89 px window outweighs 20-30 grey levels
+    assert (plan[2].if_nothing_read, plan[2].scale, plan[2].window, plan[2].C, plan[2].region) == (True, 1, 41, 5, None)
+
+
+def test_the_narrow_window_pass_only_where_the_automatic_window_is_over_61_px():
+    assert "narrow window (nothing read)" in reasons(plan_passes(PassOutcome(), [], (800, 1000), 67, ReaderOptions()))
+    assert "narrow window (nothing read)" not in reasons(plan_passes(PassOutcome(), [], (720, 1280), 61,
+                                                                     ReaderOptions()))
+    assert "narrow window (nothing read)" not in reasons(plan_passes(PassOutcome(), [], HD, 89,
+                                                                     ReaderOptions(narrow_when_empty=False)))
+    assert "narrow window (nothing read)" not in reasons(plan_passes(PassOutcome(), [], HD, 89,
+                                                                     ReaderOptions.preset("balanced")))
 
 
 def test_a_vga_frame_with_nothing_found_gets_the_quarter_offset_and_the_light_on_dark_pass():
@@ -91,7 +104,7 @@ def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
     assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False)) == []
     assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False, faint_when_empty=False,
-                                                                light_on_dark=False)) == []
+                                                                light_on_dark=False, narrow_when_empty=False)) == []
     assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
 
 
@@ -189,3 +202,11 @@ def test_fast_reads_a_large_frame_that_read_nothing_scaled_down_and_nothing_else
     # the BoofCV dev half at 1080p: fast 451 -> 461 codes (docs/tuning.md); close-up codes of 30 px modules
     assert reasons(plan_passes(PassOutcome(), [], HD, 89, ReaderOptions.preset("fast"))) == ["scaled down (nothing read)"]
     assert plan_passes(PassOutcome(), [], MID, 51, ReaderOptions.preset("fast")) == []
+
+
+def test_fast_caps_the_automatic_window_at_61_px():
+    # the BoofCV dev half fitted to 1080p: fast 464 -> 485 codes with the 91 px window capped (docs/tuning.md)
+    assert ReaderOptions.preset("fast").auto_window(1080, 1920) == 61
+    assert ReaderOptions().auto_window(1080, 1920) == 91
+    assert ReaderOptions.preset("fast").auto_window(480, 640) == 41
+    assert ReaderOptions.preset("fast", window=101).auto_window(1080, 1920) == 101   # a given window is kept
