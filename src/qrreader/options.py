@@ -53,6 +53,7 @@ class ReaderOptions:
     extra_passes: bool = True             # more passes when finder patterns are left over that no code used
     small_frame_pixels: int = 320_000     # frames up to this size (VGA) are small: a pass at twice the size, 3 extra passes
     downscale_when_empty: bool = True     # a frame of 800 px or more on the short side with no code: a pass scaled to ~600 px
+    tiny_twice: bool = True               # a large frame's finder-like left-overs of modules up to 2.5 px: around them at twice the size
     narrow_when_empty: bool = True        # a frame with an automatic window over 61 px and no code read: again with 41 px at C / 2
     faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at a quarter of the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders

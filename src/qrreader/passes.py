@@ -25,6 +25,8 @@ ROI_MAX_FRACTION = 0.75  # and the whole frame when the boxes would cover more t
 _READ_SMALL_PIXELS = 250_000  # frames this small get the pass at twice the size after a code read, with
                               # nothing left over too (VGA not: its median 1.6x for no code, docs/tuning.md)
 LIGHT_ON_DARK_BIAS = 2   # the light-on-dark pass's offset: -2C (-C reads 4 of 21 blurred 2 px codes, -2C 8: docs/tuning.md)
+_TINY_ROI_MODULES = 120  # modules around them (a version 25 code from one of its finders)
+TINY_MODULE = 2.5        # left-over finder modules (px) this small get the pass at twice the size around them
 NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one),
 _NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this many times as wide
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
@@ -110,6 +112,13 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         roi = regions([s for s in spots if s.finder_like] or spots, h, w,
                       _ROI_MODULES if like else _ROI_MODULES_UNLIKE)
         plan = [Pass(p.scale, p.window, p.C, p.reason, region=roi if p.scale == 1 else None) for p in plan]
+    tiny = [s for s in spots if s.finder_like and s.module <= TINY_MODULE]
+    if left and tiny and not small and auto and options.extra_passes and options.tiny_twice:
+        # small frames get this pass whole; in a large one, around finder-like left-overs of tiny modules
+        # (bench/hardcases.py module 2 px bins at 1280x960; docs/tuning.md)
+        roi = regions(tiny, h, w, _TINY_ROI_MODULES)
+        plan.append(Pass(0.5, check_odd(2 * (outcome.fit or window)), options.C, "twice the size (tiny modules)",
+                         region=roi and tuple((2 * x0, 2 * y0, 2 * x1, 2 * y1) for x0, y0, x1, y1 in roi)))
     f = max(2, int(round(min(h, w) / 600.0)))
     if auto and min(h, w) >= 800 and not small and options.downscale_when_empty and f != first_scale:
         # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it

@@ -107,6 +107,8 @@ class Reader:
         grey, scale = frame.grey, p.scale
         if scale == 1:
             small = grey
+        elif scale < 1 and p.region is not None:
+            small = _enlarged_boxes(grey, scale, p.region)
         elif scale < 1:
             small = cv2.resize(grey, (round(grey.shape[1] / scale), round(grey.shape[0] / scale)),
                                interpolation=cv2.INTER_CUBIC)
@@ -223,6 +225,18 @@ class Reader:
                 continue
             found.append(code)
             ps.cover(code)
+
+
+def _enlarged_boxes(grey: np.ndarray, scale: float, boxes) -> np.ndarray:
+    """The frame enlarged by 1/scale within the boxes (in enlarged px) only, light elsewhere: a region pass
+    at twice the size costs its boxes, not four times the frame."""
+    f = round(1 / scale)
+    out = np.full((grey.shape[0] * f, grey.shape[1] * f), 255, np.uint8)
+    for x0, y0, x1, y1 in boxes:
+        part = grey[y0 // f:-(-y1 // f), x0 // f:-(-x1 // f)]
+        big = cv2.resize(part, (part.shape[1] * f, part.shape[0] * f), interpolation=cv2.INTER_CUBIC)
+        out[y0:y1, x0:x1] = big[y0 % f:y0 % f + y1 - y0, x0 % f:x0 % f + x1 - x0]
+    return out
 
 
 _default: Optional[Reader] = None

@@ -6,7 +6,7 @@ import numpy as np
 
 VGA, HD, THUMB = (480, 640), (1080, 1920), (300, 400)
 MID = (600, 800)   # not small (0.48 Mpx), too small for the scaled-down pass: the rules of a medium frame
-LIKE = Spot(100.0, 100.0, 2.0, True)
+LIKE = Spot(100.0, 100.0, 3.0, True)   # over passes.TINY_MODULE: no pass at twice the size around it
 UNLIKE = Spot(500.0, 300.0, 4.0, False)
 
 
@@ -210,3 +210,21 @@ def test_fast_caps_the_automatic_window_at_61_px():
     assert ReaderOptions().auto_window(1080, 1920) == 91
     assert ReaderOptions.preset("fast").auto_window(480, 640) == 41
     assert ReaderOptions.preset("fast", window=101).auto_window(1080, 1920) == 101   # a given window is kept
+
+
+def test_tiny_finder_like_left_overs_in_a_large_frame_get_the_pass_at_twice_the_size_around_them():
+    # the BoofCV dev half's sheets of codes fitted to 1080p (lots: 220 -> 240 of 240 codes, docs/tuning.md)
+    tiny = Spot(600.0, 500.0, 2.0, True)
+    plan = plan_passes(PassOutcome(1, None, (tiny,), 15), [3.0], HD, 89, ReaderOptions())
+    (p,) = [p for p in plan if p.reason == "twice the size (tiny modules)"]
+    assert p.scale == 0.5 and p.window == 31 and len(p.region) == 1
+    x0, y0, x1, y1 = p.region[0]                 # enlarged px: around (1200, 1000), 120 modules of 4 px
+    assert x0 <= 1200 - 480 and x1 >= 1200 + 480 and y0 <= 1000 - 480 and y1 >= 1000 + 480
+    assert all(v % 2 == 0 for v in p.region[0])
+    # not for modules over 2.5 px, patterns like no finder, small frames (their pass is the whole frame) or fast
+    for out, shape, opts in ((PassOutcome(1, None, (Spot(600.0, 500.0, 3.0, True),), 19), HD, ReaderOptions()),
+                             (PassOutcome(1, None, (Spot(600.0, 500.0, 2.0, False),), 15), HD, ReaderOptions()),
+                             (PassOutcome(1, None, (tiny,), 15), VGA, ReaderOptions()),
+                             (PassOutcome(1, None, (tiny,), 15), HD, ReaderOptions.preset("fast")),
+                             (PassOutcome(1, None, (tiny,), 15), HD, ReaderOptions(tiny_twice=False))):
+        assert "twice the size (tiny modules)" not in reasons(plan_passes(out, [3.0], shape, 89, opts))

@@ -252,3 +252,14 @@ def test_a_code_inside_a_code_is_read_too(numpy_reader, outer_scale, inner_scale
     y0, x0 = (outer.shape[0] - inner.shape[0]) // 2, (outer.shape[1] - inner.shape[1]) // 2
     img[y0:y0 + inner.shape[0], x0:x0 + inner.shape[1]] = inner
     assert sorted(c.text for c in numpy_reader.decode(img)) == ["OUTER CODE http://example.com/outer", "inner"]
+
+
+def test_enlarged_boxes_match_the_whole_frame_enlarged_within_them():
+    from qrreader.reader import _enlarged_boxes
+    grey = np.random.default_rng(3).integers(0, 256, (300, 400), dtype=np.uint8)
+    whole = cv2.resize(grey, (800, 600), interpolation=cv2.INTER_CUBIC)
+    boxes = ((0, 0, 256, 256), (400, 200, 656, 456))
+    out = _enlarged_boxes(grey, 0.5, boxes)
+    assert out.shape == whole.shape and out[300:, :300].min() == 255          # light outside the boxes
+    for x0, y0, x1, y1 in boxes:   # the same pixels away from a box's edge (cubic needs 2 px of context)
+        assert np.array_equal(out[y0 + 4:y1 - 4, x0 + 4:x1 - 4], whole[y0 + 4:y1 - 4, x0 + 4:x1 - 4])
