@@ -3,8 +3,8 @@
 Texture makes triplets that are not codes, and ZBar on a noisy crop takes up to ~0.1 s, so the work is
 bounded: each pass may spend its share of `zbar_budget` calls and `zbar_pixels` crop pixels (plus a
 code's worth for every code read), the frame FRAME_SHARE times the first pass's share. A triplet whose
-timing patterns counted a valid size is not texture: past the budget it may still spend EXEMPT_CALLS
-calls and EXEMPT_PIXELS pixels a frame (docs/tuning.md, "ZBar budget").
+timing patterns counted a valid size is not texture: past the budget it may still spend EXEMPT_SHARE of
+the budget's calls and EXEMPT_PIXELS pixels a frame (docs/tuning.md, "ZBar budget").
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import time
 CALLS_PER_CODE = 6
 PIXELS_PER_CODE = 500_000
 FRAME_SHARE = 1.5
-EXEMPT_CALLS = 30
+EXEMPT_SHARE = 0.5      # of the level's zbar_budget: thorough 30 calls, balanced 15, fast 6 (docs/tuning.md)
 EXEMPT_PIXELS = 4_000_000
 
 
@@ -27,6 +27,7 @@ class ZBarBudget:
         self.cut_short = False                       # a step was refused because of the deadline
         self.used_calls = self.used_px = 0           # the frame's, so far
         self.exempt_calls = self.exempt_px = 0
+        self.exempt_max = round(EXEMPT_SHARE * calls)
         self._pass = (calls, pixels, 0, 0, 0)        # this pass: its caps, and the frame's counts at its start
         self.spent = False                           # this pass asked for a call past its budget
 
@@ -48,7 +49,7 @@ class ZBarBudget:
                 or self.used_calls >= FRAME_SHARE * self.calls + CALLS_PER_CODE * codes
                 or self.used_px + crop_px > FRAME_SHARE * self.pixels + PIXELS_PER_CODE * codes)
         if over:
-            if not (exempt and self.exempt_calls < EXEMPT_CALLS and self.exempt_px + crop_px <= EXEMPT_PIXELS):
+            if not (exempt and self.exempt_calls < self.exempt_max and self.exempt_px + crop_px <= EXEMPT_PIXELS):
                 self.spent = True
                 return False
             self.exempt_calls += 1

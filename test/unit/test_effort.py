@@ -78,3 +78,13 @@ def test_balanced_spends_at_most_half_of_thoroughs_zbar_pixels_on_texture(monkey
         assert qrreader.Reader(backend="numpy", effort=effort).decode(img) == []
         spent[effort] = sum(pixels)
     assert spent["balanced"] <= 0.6 * spent["thorough"] and spent["balanced"] <= 4_000_000, spent
+
+
+def test_the_exempt_zbar_calls_are_half_the_levels_budget():
+    # falsepositives-2/01 (texture whose timing patterns count sizes): fast 31 -> 18 ZBar calls (docs/tuning.md)
+    from qrreader.budget import ZBarBudget
+    for calls, exempt in ((12, 6), (60, 30)):
+        b = ZBarBudget(calls, 10 ** 9)
+        b.start_pass(1.0, 0)
+        allowed = sum(b.allow(1000, True, 0) for _ in range(3 * calls))
+        assert allowed == calls + exempt and b.exempt_calls == exempt
