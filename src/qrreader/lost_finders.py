@@ -22,7 +22,6 @@ from .guesses import read_triplet
 from .passes import MAX_LEFT_OVER
 from .probes import finder_near, timing_size
 
-_MAX_HYPOTHESES = 120               # per pass: hypotheses whose timing patterns are counted
 _SIZE_FITS = (21 - 4.0, 177 + 0.2 * 177)   # the spacing sizes a timing count n (21..177) can agree with
 
 
@@ -36,10 +35,10 @@ class Hypothesis:
 
 
 class _PairSearch:
-    """The pairs of left-over patterns and their hypotheses, in order, at most _MAX_HYPOTHESES in all."""
+    """The pairs of left-over patterns and their hypotheses, in order, at most `most` in all."""
 
-    def __init__(self, fp: FinderPatterns, shape, scale: float):
-        self.fp, self.shape, self.scale = fp, shape, scale
+    def __init__(self, fp: FinderPatterns, shape, scale: float, most: int):
+        self.fp, self.shape, self.scale, self.most = fp, shape, scale, most
         self.tries = 0
         self.exhausted = False
 
@@ -79,7 +78,7 @@ class _PairSearch:
             if pts.min() < 4 * mm * scale or np.any(pts[:, 0] > w - 4 * mm * scale) \
                     or np.any(pts[:, 1] > h - 4 * mm * scale):
                 continue
-            if self.tries >= _MAX_HYPOTHESES:
+            if self.tries >= self.most:
                 self.exhausted = True
                 return
             self.tries += 1
@@ -91,13 +90,14 @@ class _PairSearch:
                 yield Hypothesis(pts, new, spaced, ma, float(np.arctan2(ax[1], ax[0])))
 
 
-def complete_pairs(frame: Frame, ps: PassState) -> None:
-    """Read the lost-finder hypotheses of the pass's left-over pairs; adds to frame.found and ps.used."""
+def complete_pairs(frame: Frame, ps: PassState, most: int = 120) -> None:
+    """Read the lost-finder hypotheses of the pass's left-over pairs, at most `most` of them (options.
+    lost_finder_hypotheses); adds to frame.found and ps.used."""
     left = ps.left_over()
     if len(left) < 2 or len(left) > MAX_LEFT_OVER:
         return
     fp, scale, grey = ps.fp, ps.scale, frame.grey
-    search = _PairSearch(fp, grey.shape, scale)
+    search = _PairSearch(fp, grey.shape, scale, most)
     for i, j in search.pairs(left, ps.used):
         pol = int(fp.pol[i])
         for hyp in search.hypotheses(i, j):

@@ -23,9 +23,9 @@ from .threshold import MAX_WINDOW, auto_window, check_window
 # A time bound is deadline_ms, apart (the node sets one). Measured: README, "How fast it reads"; bench/front.py.
 EFFORTS = {
     "thorough": {},
-    "balanced": {"lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False, "light_on_dark": False,
-                 "lost_third": False, "sharpened_guess": False, "bent_grid": False, "small_frame_pixels": 250_000,
-                 "zbar_budget": 30, "zbar_pixels": 2_000_000, "max_failures": 6},
+    "balanced": {"lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
+                 "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
+                 "small_frame_pixels": 250_000, "zbar_budget": 30, "zbar_pixels": 2_000_000, "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
              "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61},
@@ -61,6 +61,7 @@ class ReaderOptions:
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
+    lost_finder_hypotheses: int = 120     # of those, at most this many hypotheses a pass (docs/tuning.md, "Lost finders")
     # --- time
     deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none
     # --- ZBar budget (budget.py)
@@ -86,7 +87,8 @@ class ReaderOptions:
         if not 15 <= int(self.largest_auto_window) <= MAX_WINDOW:
             raise ValueError(f"largest_auto_window must be in 15..{MAX_WINDOW}, got {self.largest_auto_window!r}")
         for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
-                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels", "largest_auto_window"):
+                     "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels", "largest_auto_window",
+                     "lost_finder_hypotheses"):
             object.__setattr__(self, name, int(getattr(self, name)))
 
     def auto_window(self, height: int, width: int) -> int:

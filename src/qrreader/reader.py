@@ -135,7 +135,7 @@ class Reader:
         t2 = time.perf_counter()
         self._read_triplets(frame, ps, triplets)
         if not frame.budget.spent and self.options.lost_finders:
-            complete_pairs(frame, ps)
+            complete_pairs(frame, ps, self.options.lost_finder_hypotheses)
         t3 = time.perf_counter()
         s = frame.stats
         s.threshold_scan_ms += 1e3 * t_scan

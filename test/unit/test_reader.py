@@ -171,6 +171,8 @@ def test_a_code_with_one_finder_lost_is_read(numpy_reader, lost, angle):
         rot = cv2.getRotationMatrix2D((img.shape[1] / 2, img.shape[0] / 2), angle, 1.0)
         img = cv2.warpAffine(img, rot, img.shape[::-1], flags=cv2.INTER_LINEAR, borderValue=255)
     assert [c.text for c in numpy_reader.decode(img)] == ["one finder lost"]
+    # the hypotheses are bounded by lost_finder_hypotheses: none, no code
+    assert qrreader.Reader(backend="numpy", lost_finder_hypotheses=0).decode(img) == []
 
 
 @pytest.mark.parametrize("seed,n", [(1, 1), (101, 1), (201, 1), (205, 5)])
