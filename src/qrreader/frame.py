@@ -1,13 +1,16 @@
 """The state of one decode(): the frame's and each pass's, handed to the stages that read candidates."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from .budget import ZBarBudget
 from .finders import FinderPatterns
 from .geometry import inside_many
+from .image import unsharp
 from .probes import finder_like
 from .stats import FrameStats
 from .zbar import ZBar
@@ -35,6 +38,13 @@ class Frame:
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
+    _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
+
+    def sharpened_view(self, sigma: float) -> "Frame":
+        """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget."""
+        if self._sharp is None:
+            self._sharp = unsharp(self.grey, sigma)
+        return dataclasses.replace(self, grey=self._sharp)
 
 
 @dataclass

@@ -63,3 +63,8 @@ def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
         return grey
     lut = np.clip((np.arange(256) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
     return cv2.LUT(grey, lut)
+
+
+def unsharp(grey: np.ndarray, sigma: float, amount: float = 1.0) -> np.ndarray:
+    """The image unsharp-masked: grey + amount * (grey - its Gaussian blur of `sigma` px), saturated to uint8."""
+    return cv2.addWeighted(grey, 1.0 + amount, cv2.GaussianBlur(grey, (0, 0), sigma), -amount, 0)

@@ -25,10 +25,11 @@ EFFORTS = {
     "thorough": {},
     "balanced": {"lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
                  "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-                 "small_frame_pixels": 250_000, "zbar_budget": 30, "zbar_pixels": 2_000_000, "max_failures": 6},
+                 "sharpened_frame": False, "small_frame_pixels": 250_000, "zbar_budget": 30, "zbar_pixels": 2_000_000,
+                 "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-             "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61},
+             "sharpened_frame": False, "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61},
 }
 
 
@@ -58,6 +59,7 @@ class ReaderOptions:
     faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at a quarter of the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
+    sharpened_frame: bool = True          # a frame that read nothing (or left finder-like patterns) again unsharp-masked (blur)
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost

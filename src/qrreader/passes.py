@@ -30,6 +30,8 @@ TINY_MODULE = 2.5        # left-over finder modules (px) this small get the pass
 NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one),
 _NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this many times as wide
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
+SHARPEN_SIGMA = 1.5      # the sharpened pass's unsharp mask (px of the frame; bench/hardcases.py blur bins, docs/tuning.md),
+_SHARPEN_MAX_PIXELS = 4_000_000  # for frames up to this size (12 Mpx photos' blur is wider than 1.5 px: docs/tuning.md)
 
 
 class Spot(NamedTuple):
@@ -62,6 +64,7 @@ class Pass:
     region: Optional[tuple] = None    # disjoint (x0, y0, x1, y1) boxes
     if_nothing_read: bool = False     # skipped when an earlier pass has read a code
     pol: Optional[int] = None         # only the finder patterns of this polarity (None: both)
+    sharpen: bool = False             # the frame unsharp-masked (SHARPEN_SIGMA) for this pass, scan and crops
 
 
 def first_pass(shape, options) -> Pass:
@@ -134,7 +137,36 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     third = lost_third(read_modules, outcome, shape, window, options)
     if third is not None:
         plan.append(third)
+    sharp = sharpened(read_modules, outcome, shape, window, options, first_scale)
+    if sharp is not None:
+        plan.append(sharp)
     return plan
+
+
+def sharpened(read_modules, outcome: PassOutcome, shape, window: int, options, first_scale: float = 1) -> Optional[Pass]:
+    """The frame unsharp-masked, last: blur rounds a finder's one-module rings away from 1:1:3:1:1 and its
+    crop's edges away from ZBar's (bench/hardcases.py blur, motion and 1.5 px module bins; docs/tuning.md).
+    The whole frame when the passes before read nothing; after a code, around the finder-like left-overs only.
+    Frames up to _SHARPEN_MAX_PIXELS."""
+    if not options.sharpened_frame or first_scale != 1 or shape[0] * shape[1] > _SHARPEN_MAX_PIXELS:
+        return None
+    if not read_modules:
+        return Pass(1, window, options.C, "sharpened (nothing read)", if_nothing_read=True, sharpen=True)
+    like = [s for s in outcome.spots if s.finder_like]
+    if not like or not options.extra_passes:
+        return None
+    return Pass(1, window, options.C, "sharpened (finder-like left-overs)", region=regions(like, *shape, _ROI_MODULES),
+                sharpen=True)
+
+
+def sharpened_fitted(outcome: Optional[PassOutcome], shape, options) -> Optional[Pass]:
+    """After the sharpened pass: around its finder-like left-overs again, at the window that suits them (a
+    blurred code's finders show at the automatic window, its modules read at a narrower one: docs/tuning.md)."""
+    like = [s for s in outcome.spots if s.finder_like] if outcome is not None else []
+    if not like or outcome.want is None or options.window is not None or outcome.want > MAX_WINDOW:
+        return None
+    return Pass(1, check_odd(outcome.want), options.C, "sharpened, window fitted to left-overs",
+                region=regions(like, *shape, _ROI_MODULES), sharpen=True)
 
 
 def lost_third(read_modules, outcome: PassOutcome, shape, window: int, options) -> Optional[Pass]:

@@ -24,7 +24,8 @@ from .guesses import UNCOUNTED, read_triplet, timing_count
 from .image import stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
-from .passes import MAX_LEFT_OVER, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes
+from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes,
+                     sharpened_fitted)
 from .result import QRCode
 from .stats import FrameStats, PassStats
 from .zbar import ZBar
@@ -93,7 +94,10 @@ class Reader:
             if frame.budget.past_deadline():
                 break
             if not (p.if_nothing_read and frame.found):
-                self._run(frame, p)
+                outcome = self._run(frame, p)
+                nxt = sharpened_fitted(outcome, grey.shape, o) if p.sharpen else None
+                if nxt is not None and not frame.budget.past_deadline():
+                    self._run(frame, nxt)
         s = frame.stats
         s.total_ms = 1e3 * (time.perf_counter() - t0)
         s.candidates, s.codes = len(frame.candidates), len(frame.found)
@@ -103,7 +107,10 @@ class Reader:
         return frame.found
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:
-        """One threshold pass; adds what it reads to frame.found. The first returns its PassOutcome."""
+        """One threshold pass; adds what it reads to frame.found. The first and the sharpened return their PassOutcome."""
+        if p.sharpen:
+            # scan and crops from the sharpened frame: the crops' edges are what ZBar needs steeper (docs/tuning.md)
+            frame = frame.sharpened_view(SHARPEN_SIGMA)
         grey, scale = frame.grey, p.scale
         if scale == 1:
             small = grey
@@ -145,9 +152,10 @@ class Reader:
         s.passes.append(PassStats(p.reason, p.scale, p.window, p.C, dark.size if p.region is None else
                                   sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in p.region), len(p.region or ()),
                                   1e3 * (t3 - t0), len(frame.found) - codes0, frame.budget.used_calls - calls0))
-        if not first:
+        if not (first or p.sharpen):
             return None
-        s.finder_patterns, s.triplets = len(fp), triplets.known
+        if first:
+            s.finder_patterns, s.triplets = len(fp), triplets.known
         left = ps.left_over()
         if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes

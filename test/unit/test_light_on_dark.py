@@ -41,7 +41,7 @@ def test_the_dark_ring_of_small_light_on_dark_finders_survives_minus_twice_the_o
 
 def test_the_light_on_dark_pass_reads_the_code_the_others_miss(frame):
     text = frame.codes[0].text
-    off = qrreader.Reader(backend="numpy", light_on_dark=False)
+    off = qrreader.Reader(backend="numpy", light_on_dark=False, sharpened_frame=False)   # the sharpened pass reads it too
     assert text not in [c.text for c in off.decode(frame.grey)]
     r = qrreader.Reader(backend="numpy")
     codes = r.decode(frame.grey)

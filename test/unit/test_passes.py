@@ -14,10 +14,10 @@ def reasons(plan):
     return [p.reason for p in plan]
 
 
-def test_nothing_found_in_a_large_frame_gives_quarter_offset_scaled_down_narrow_window_and_light_on_dark_passes():
+def test_nothing_found_in_a_large_frame_gives_quarter_offset_scaled_down_narrow_window_light_on_dark_and_sharpened():
     plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
     assert reasons(plan) == ["quarter offset (nothing found)", "scaled down (nothing read)",
-                             "narrow window (nothing read)", "light-on-dark offset"]
+                             "narrow window (nothing read)", "light-on-dark offset", "sharpened (nothing read)"]
     assert (plan[0].scale, plan[0].window, plan[0].C, plan[0].region) == (1, 89, 2, None)   # C // 4
     assert plan[1].if_nothing_read and plan[1].scale == 2 and plan[1].window == 91 and plan[1].region is None
     # bench/hardcases.py contrast bins at 1920x1080: clutter in an 89 px window outweighs 20-30 grey levels
@@ -36,10 +36,12 @@ def test_the_narrow_window_pass_only_where_the_automatic_window_is_over_61_px():
 
 def test_a_vga_frame_with_nothing_found_gets_the_quarter_offset_and_the_light_on_dark_pass():
     assert reasons(plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())) == ["quarter offset (nothing found)",
-                                                                                 "light-on-dark offset"]
+                                                                                 "light-on-dark offset",
+                                                                                 "sharpened (nothing read)"]
     assert reasons(plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(faint_when_empty=False))) == [
-        "light-on-dark offset"]
-    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(faint_when_empty=False, light_on_dark=False)) == []
+        "light-on-dark offset", "sharpened (nothing read)"]
+    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(faint_when_empty=False, light_on_dark=False,
+                                                                 sharpened_frame=False)) == []
 
 
 def test_a_frame_that_read_a_code_and_left_nothing_gets_no_more_passes():
@@ -49,7 +51,7 @@ def test_a_frame_that_read_a_code_and_left_nothing_gets_no_more_passes():
 def test_left_overs_that_look_like_finders_and_want_another_window_get_a_fitted_window_and_half_offset():
     out = PassOutcome(1, 121, (LIKE,), 121)
     plan = plan_passes(out, [], MID, 41, ReaderOptions())
-    assert reasons(plan) == ["window fitted to left-overs", "half offset (faint codes)"]
+    assert reasons(plan) == ["window fitted to left-overs", "half offset (faint codes)", "sharpened (nothing read)"]
     assert (plan[0].scale, plan[0].window, plan[0].C) == (1, 121, 10)
     assert (plan[1].window, plan[1].C) == (41, 5)
     assert plan[0].region is not None and plan[0].region == plan[1].region    # around the left-over only
@@ -62,7 +64,7 @@ def test_a_fitted_window_above_the_largest_is_taken_on_a_scaled_down_frame_witho
 
 def test_left_overs_like_no_finder_get_no_fitted_window():
     plan = plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], MID, 41, ReaderOptions())
-    assert reasons(plan) == ["half offset (faint codes)", "light-on-dark offset"]
+    assert reasons(plan) == ["half offset (faint codes)", "light-on-dark offset", "sharpened (nothing read)"]
 
 
 def test_a_frame_that_read_codes_takes_left_overs_like_no_finder_for_texture():
@@ -71,7 +73,7 @@ def test_a_frame_that_read_codes_takes_left_overs_like_no_finder_for_texture():
 
 def test_a_small_offset_c_is_not_halved():
     plan = plan_passes(PassOutcome(1, None, (LIKE,), 41), [], MID, 41, ReaderOptions(C=3))
-    assert reasons(plan) == []
+    assert reasons(plan) == ["sharpened (nothing read)"]
 
 
 def test_a_small_frame_that_read_a_code_gets_a_window_fitted_to_its_module_and_twice_the_size():
@@ -87,24 +89,25 @@ def test_a_code_fitted_window_close_to_the_automatic_one_is_not_run():
 
 def test_small_frames_run_three_extra_passes_at_most_others_two():
     out = PassOutcome(2, 121, (LIKE, UNLIKE), 121)
-    assert len(plan_passes(out, [], THUMB, 33, ReaderOptions())) == 3
-    assert reasons(plan_passes(out, [], MID, 41, ReaderOptions())) == ["window fitted to left-overs",
-                                                                       "half offset (faint codes)"]
+    assert len(plan_passes(out, [], THUMB, 33, ReaderOptions(sharpened_frame=False))) == 3
+    assert reasons(plan_passes(out, [], MID, 41, ReaderOptions(sharpened_frame=False))) == [
+        "window fitted to left-overs", "half offset (faint codes)"]
 
 
 def test_a_given_window_turns_the_fitted_and_size_passes_off():
     plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [3.0], THUMB, 33, ReaderOptions(window=33))
-    assert reasons(plan) == ["half offset (faint codes)"]
+    assert reasons(plan) == ["half offset (faint codes)", "sharpened (finder-like left-overs)"]
     plan = plan_passes(PassOutcome(), [], HD, 33, ReaderOptions(window=33))
-    assert reasons(plan) == ["quarter offset (nothing found)", "light-on-dark offset"]
+    assert reasons(plan) == ["quarter offset (nothing found)", "light-on-dark offset", "sharpened (nothing read)"]
     assert plan[1].window == 33
 
 
 def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
-    assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False)) == []
+    assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False, sharpened_frame=False)) == []
     assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False, faint_when_empty=False,
-                                                                light_on_dark=False, narrow_when_empty=False)) == []
+                                                                light_on_dark=False, narrow_when_empty=False,
+                                                                sharpened_frame=False)) == []
     assert len(plan_passes(PassOutcome(), [3.0], THUMB, 33, ReaderOptions(small_frame_pixels=0))) == 0
 
 
@@ -130,11 +133,12 @@ INVERTED = Spot(300.0, 200.0, 2.0, False, 1)
 
 def test_the_light_on_dark_pass_is_the_frame_at_minus_twice_the_offset_for_light_on_dark_patterns_only():
     # test_light_on_dark.py: a 2 px light-on-dark code that C=10 hides and C=-20 reads
-    p = plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())[-1]
+    plan = plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())
+    p = plan[-2]
     assert (p.reason, p.scale, p.window, p.C, p.pol, p.region) == ("light-on-dark offset", 1, 51, -20, 1, None)  # auto: 600 / 12
-    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(C=7))[-1].C == -14
-    assert all(q.pol is None for q in plan_passes(PassOutcome(), [], MID, 41, ReaderOptions())[:-1])
-    # at the first pass's scale and window
+    assert plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(C=7))[-2].C == -14
+    assert all(q.pol is None for q in plan if q is not p)
+    # at the first pass's scale and window (a scaled-down first pass gets no sharpened one)
     p = plan_passes(PassOutcome(), [], HD, 91, ReaderOptions(first_pass_pixels=600_000), 2)[-1]
     assert (p.reason, p.scale, p.window) == ("light-on-dark offset", 2, 45)
 
@@ -228,3 +232,30 @@ def test_tiny_finder_like_left_overs_in_a_large_frame_get_the_pass_at_twice_the_
                              (PassOutcome(1, None, (tiny,), 15), HD, ReaderOptions.preset("fast")),
                              (PassOutcome(1, None, (tiny,), 15), HD, ReaderOptions(tiny_twice=False))):
         assert "twice the size (tiny modules)" not in reasons(plan_passes(out, [3.0], shape, 89, opts))
+
+
+def test_the_sharpened_pass_is_last_whole_frame_when_nothing_was_read_else_around_finder_like_left_overs():
+    # bench/hardcases.py blur bins at 1920x1080 (docs/tuning.md): blur rounds the finders' rings away from 1:1:3:1:1
+    p = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())[-1]
+    assert (p.reason, p.sharpen, p.if_nothing_read, p.region, p.scale, p.window, p.C) == (
+        "sharpened (nothing read)", True, True, None, 1, 89, 10)
+    p = plan_passes(PassOutcome(1, None, (LIKE,), 41), [3.0], HD, 89, ReaderOptions())[-1]
+    assert (p.reason, p.sharpen, p.if_nothing_read) == ("sharpened (finder-like left-overs)", True, False)
+    assert p.region is not None
+    assert not any(q.sharpen for q in plan_passes(PassOutcome(1, None, (UNLIKE,), 41), [3.0], HD, 89, ReaderOptions()))
+    assert not any(q.sharpen for q in plan_passes(PassOutcome(), [], HD, 89, ReaderOptions.preset("balanced")))
+
+
+def test_after_the_sharpened_pass_its_finder_like_left_overs_get_the_window_that_suits_them():
+    from qrreader.passes import sharpened_fitted
+    p = sharpened_fitted(PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions())
+    assert (p.reason, p.sharpen, p.window, p.C) == ("sharpened, window fitted to left-overs", True, 21, 10)
+    assert p.region is not None
+    assert sharpened_fitted(PassOutcome(1, None, (LIKE,), 89), HD, ReaderOptions()) is None    # the window suits
+    assert sharpened_fitted(PassOutcome(1, 21, (UNLIKE,), 21), HD, ReaderOptions()) is None
+    assert sharpened_fitted(PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions(window=41)) is None
+    assert sharpened_fitted(None, HD, ReaderOptions()) is None
+
+
+def test_photos_larger_than_four_megapixels_get_no_sharpened_pass():
+    assert not any(q.sharpen for q in plan_passes(PassOutcome(), [], (3024, 4032), 252, ReaderOptions()))

@@ -1,5 +1,6 @@
 """Blurred codes (issue 15): located, but no rendering of the crop reads; the crop unsharp-masked does
-(rectify.render "sharpened", the last guess of a quad in `thorough`)."""
+(rectify.render "sharpened", the last guess of a quad in `thorough`). Not located at all: the frame
+unsharp-masked is (passes.sharpened, the last pass in `thorough`)."""
 import numpy as np
 import pytest
 
@@ -17,7 +18,8 @@ def frame():
 
 def test_the_sharpened_guess_reads_a_blurred_code_the_other_renderings_miss(frame):
     text = frame.codes[0].text
-    assert text not in [c.text for c in qrreader.Reader(backend="numpy", sharpened_guess=False).decode(frame.grey)]
+    plain = qrreader.Reader(backend="numpy", sharpened_guess=False, sharpened_frame=False)   # the pass reads it too
+    assert text not in [c.text for c in plain.decode(frame.grey)]
     assert [c.text for c in qrreader.Reader(backend="numpy").decode(frame.grey)] == [text]
 
 
@@ -38,3 +40,15 @@ def test_the_sharpened_crop_is_the_crop_with_steeper_edges():
 def test_only_thorough_tries_the_sharpened_crop():
     assert ReaderOptions().sharpened_guess
     assert not ReaderOptions.preset("balanced").sharpened_guess and not ReaderOptions.preset("fast").sharpened_guess
+
+
+def test_the_sharpened_pass_reads_a_blurred_code_that_no_other_pass_locates():
+    # bench/hardcases.py blur sigma 1.7, seed 4, frame 1 at 1280x720 (docs/tuning.md, "sharpened frame"):
+    # its finders' light rings close up in every other pass's threshold
+    frame = hardcases.make_frame("blur", "sigma=1.7", 1, seed=4, size=(1280, 720))
+    text = frame.codes[0].text
+    assert text not in [c.text for c in qrreader.Reader(backend="numpy", sharpened_frame=False).decode(frame.grey)]
+    reader = qrreader.Reader(backend="numpy")
+    assert [c.text for c in reader.decode(frame.grey)] == [text]
+    assert reader.last_stats.passes[-1].reason == "sharpened (nothing read)"
+    assert not ReaderOptions.preset("balanced").sharpened_frame and not ReaderOptions.preset("fast").sharpened_frame
