@@ -54,8 +54,17 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
         frame.candidates.append(aq)
         for how in ("grid",) if crops_only else ("crop", "grid"):
             yield aq, how
-    if frame.bent and not crops_only:
-        yield quad, "bentgrid"        # curved codes (bench/hardcases.py cylinder bins; docs/tuning.md)
+    if frame.bent:
+        # curved codes (bench/hardcases.py cylinder bins; docs/tuning.md), large uncounted ones too: curvature
+        # defeats the timing count, and the grid's own fit to the patterns (bent_grid.MIN_FIT) turns texture away
+        yield quad, "bentgrid"
+        # a bent code's edges mislead the fourth corner by many modules, and its timing patterns do not count:
+        # then where the three finders put it by a parallelogram starts the search nearer its patterns
+        # (cylinder 40 degrees at 1920x1080; a counted code is flat enough, and under perspective the
+        # parallelogram is the worse guess: docs/tuning.md)
+        par = quad.corners[1] + quad.corners[3] - quad.corners[0]
+        if not likely and np.hypot(*(par - quad.corners[2])) > quad.module:
+            yield quad.with_fourth(par), "bentgrid"
 
 
 def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float = 1,

@@ -49,3 +49,26 @@ def test_the_spline_keeps_an_affine_offset_field_and_passes_near_its_points():
 def test_only_thorough_bends_the_grid():
     assert ReaderOptions().bent_grid
     assert not ReaderOptions.preset("balanced").bent_grid and not ReaderOptions.preset("fast").bent_grid
+
+
+def test_a_large_code_whose_curvature_defeats_the_timing_count_is_read_from_the_parallelogram_fourth_corner():
+    # bench/hardcases.py cylinder 40 degrees, seed 4, frame 6 at 1920x1080: a version 14 code whose located
+    # fourth corner is ~14 modules off its bent edge and whose timing patterns count no size (docs/tuning.md)
+    import qrreader
+    frame = hardcases.make_frame("cylinder", "arc=40", 6, seed=4, size=(1920, 1080))
+    assert [c.text for c in qrreader.Reader(backend="numpy").decode(frame.grey)] == [frame.codes[0].text]
+    assert qrreader.Reader(backend="numpy", bent_grid=False).decode(frame.grey) == []
+
+
+def test_the_parallelogram_bent_grid_is_offered_only_when_the_timing_patterns_counted_no_size():
+    from qrreader.corners import Quad
+    from qrreader.guesses import guesses
+
+    class _Frame:
+        bent, sharpened, candidates, grey = True, False, [], np.zeros((10, 10), np.uint8)
+    # the fourth corner 10 modules off the parallelogram's
+    quad = Quad(np.array([[0, 0], [100, 0], [140, 140], [0, 100]], np.float64), 25, 4.0, 0, None, [])
+    bent = [q.corners[2].tolist() for q, how in guesses(_Frame(), quad, None, crops_only=True) if how == "bentgrid"]
+    assert bent == [[140.0, 140.0], [100.0, 100.0]]
+    bent = [q for q, how in guesses(_Frame(), quad, None, crops_only=False, likely=True) if how == "bentgrid"]
+    assert len(bent) == 1
