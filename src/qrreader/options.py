@@ -59,7 +59,7 @@ class ReaderOptions:
     faint_when_empty: bool = True         # a frame whose first pass read nothing and left nothing to retry: again at a quarter of the offset C
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
-    sharpened_frame: bool = True          # a frame that read nothing (or left finder-like patterns) again unsharp-masked (blur)
+    sharpened_frame: bool = True          # last, the frame unsharp-masked where nothing was read or finders are left (blur)
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost

@@ -30,7 +30,7 @@ TINY_MODULE = 2.5        # left-over finder modules (px) this small get the pass
 NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one),
 _NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this many times as wide
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
-SHARPEN_SIGMA = 1.5      # the sharpened pass's unsharp mask (px of the frame; bench/hardcases.py blur bins, docs/tuning.md),
+SHARPEN_SIGMA = 1.5      # the sharpened pass's unsharp mask, px (bench/hardcases.py blur bins, docs/tuning.md),
 _SHARPEN_MAX_PIXELS = 4_000_000  # for frames up to this size (12 Mpx photos' blur is wider than 1.5 px: docs/tuning.md)
 
 
@@ -143,7 +143,8 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     return plan
 
 
-def sharpened(read_modules, outcome: PassOutcome, shape, window: int, options, first_scale: float = 1) -> Optional[Pass]:
+def sharpened(read_modules, outcome: PassOutcome, shape, window: int, options,
+              first_scale: float = 1) -> Optional[Pass]:
     """The frame unsharp-masked, last: blur rounds a finder's one-module rings away from 1:1:3:1:1 and its
     crop's edges away from ZBar's (bench/hardcases.py blur, motion and 1.5 px module bins; docs/tuning.md).
     The whole frame when the passes before read nothing; after a code, around the finder-like left-overs only.

@@ -107,7 +107,7 @@ class Reader:
         return frame.found
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:
-        """One threshold pass; adds what it reads to frame.found. The first and the sharpened return their PassOutcome."""
+        """One threshold pass; adds what it reads to frame.found. The first and sharpened ones return their PassOutcome."""
         if p.sharpen:
             # scan and crops from the sharpened frame: the crops' edges are what ZBar needs steeper (docs/tuning.md)
             frame = frame.sharpened_view(SHARPEN_SIGMA)
