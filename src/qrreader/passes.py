@@ -65,6 +65,7 @@ class Pass:
     if_nothing_read: bool = False     # skipped when an earlier pass has read a code
     pol: Optional[int] = None         # only the finder patterns of this polarity (None: both)
     sharpen: bool = False             # the frame unsharp-masked (SHARPEN_SIGMA) for this pass, scan and crops
+    follow: bool = False              # its own finder-like left-overs get a pass at their window after it (fitted_again)
 
 
 def first_pass(shape, options) -> Pass:
@@ -152,22 +153,25 @@ def sharpened(read_modules, outcome: PassOutcome, shape, window: int, options,
     if not options.sharpened_frame or first_scale != 1 or shape[0] * shape[1] > _SHARPEN_MAX_PIXELS:
         return None
     if not read_modules:
-        return Pass(1, window, options.C, "sharpened (nothing read)", if_nothing_read=True, sharpen=True)
+        return Pass(1, window, options.C, "sharpened (nothing read)", if_nothing_read=True, sharpen=True, follow=True)
     like = [s for s in outcome.spots if s.finder_like]
     if not like or not options.extra_passes:
         return None
     return Pass(1, window, options.C, "sharpened (finder-like left-overs)", region=regions(like, *shape, _ROI_MODULES),
-                sharpen=True)
+                sharpen=True, follow=True)
 
 
-def sharpened_fitted(outcome: Optional[PassOutcome], shape, options) -> Optional[Pass]:
-    """After the sharpened pass: around its finder-like left-overs again, at the window that suits them (a
-    blurred code's finders show at the automatic window, its modules read at a narrower one: docs/tuning.md)."""
+def fitted_again(p: Pass, outcome: Optional[PassOutcome], shape, options) -> Optional[Pass]:
+    """After a pass that asks for it (p.follow: the sharpened and light-on-dark passes), around its finder-like
+    left-overs again at the window that suits them, with its offset, polarity and sharpening: their finders
+    show at the automatic window, their small modules read at a narrower one (blur σ 1.7 and 2 px light-on-dark
+    codes on dark cards: docs/tuning.md)."""
     like = [s for s in outcome.spots if s.finder_like] if outcome is not None else []
-    if not like or outcome.want is None or options.window is not None or outcome.want > MAX_WINDOW:
+    if not p.follow or not like or outcome.want is None or options.window is not None or outcome.want > MAX_WINDOW:
         return None
-    return Pass(1, check_odd(outcome.want), options.C, "sharpened, window fitted to left-overs",
-                region=regions(like, *shape, _ROI_MODULES), sharpen=True)
+    what = "sharpened" if p.sharpen else "light-on-dark" if p.pol == 1 else p.reason
+    return Pass(1, check_odd(outcome.want), p.C, f"{what}, window fitted to left-overs",
+                region=regions(like, *shape, _ROI_MODULES), sharpen=p.sharpen, pol=p.pol)
 
 
 def lost_third(read_modules, outcome: PassOutcome, shape, window: int, options) -> Optional[Pass]:
@@ -199,7 +203,7 @@ def light_on_dark(read_modules, read_inverted: bool, outcome: PassOutcome, shape
         return None
     h, w = shape
     fw = options.auto_window(int(h // first_scale), int(w // first_scale))
-    return Pass(first_scale, fw, -LIGHT_ON_DARK_BIAS * options.C, "light-on-dark offset", pol=1)
+    return Pass(first_scale, fw, -LIGHT_ON_DARK_BIAS * options.C, "light-on-dark offset", pol=1, follow=True)
 
 
 def outcome_of(spots: List[Spot], modules: np.ndarray, strength: np.ndarray, window: int, scale: float) -> PassOutcome:

@@ -25,7 +25,7 @@ from .image import stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
 from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes,
-                     sharpened_fitted)
+                     fitted_again)
 from .result import QRCode
 from .stats import FrameStats, PassStats
 from .zbar import ZBar
@@ -95,7 +95,7 @@ class Reader:
                 break
             if not (p.if_nothing_read and frame.found):
                 outcome = self._run(frame, p)
-                nxt = sharpened_fitted(outcome, grey.shape, o) if p.sharpen else None
+                nxt = fitted_again(p, outcome, grey.shape, o)
                 if nxt is not None and not frame.budget.past_deadline():
                     self._run(frame, nxt)
         s = frame.stats
@@ -107,7 +107,7 @@ class Reader:
         return frame.found
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:
-        """One threshold pass; adds what it reads to frame.found. The first and sharpened ones return their PassOutcome."""
+        """One threshold pass; adds what it reads to frame.found. The first and p.follow ones return their PassOutcome."""
         if p.sharpen:
             # scan and crops from the sharpened frame: the crops' edges are what ZBar needs steeper (docs/tuning.md)
             frame = frame.sharpened_view(SHARPEN_SIGMA)
@@ -152,7 +152,7 @@ class Reader:
         s.passes.append(PassStats(p.reason, p.scale, p.window, p.C, dark.size if p.region is None else
                                   sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in p.region), len(p.region or ()),
                                   1e3 * (t3 - t0), len(frame.found) - codes0, frame.budget.used_calls - calls0))
-        if not (first or p.sharpen):
+        if not (first or p.follow):
             return None
         if first:
             s.finder_patterns, s.triplets = len(fp), triplets.known

@@ -53,3 +53,13 @@ def test_the_light_on_dark_pass_reads_the_code_the_others_miss(frame):
 def test_only_thorough_runs_the_light_on_dark_pass():
     assert ReaderOptions().light_on_dark
     assert not ReaderOptions.preset("balanced").light_on_dark and not ReaderOptions.preset("fast").light_on_dark
+
+
+def test_small_light_on_dark_codes_on_dark_cards_are_read_at_the_window_their_left_overs_want():
+    # bench/hardcases.py inverted 2 px, seed 7, frame 6 at 550x311: two codes on dark cards, the kind of photo
+    # the held-out half missed; the light-on-dark pass at window 33 finds their finders, 15 reads them
+    frame = hardcases.make_frame("inverted", "px=2.0", 6, seed=7, size=(550, 311))
+    r = qrreader.Reader(backend="numpy")
+    assert sorted(c.text for c in r.decode(frame.grey)) == sorted(c.text for c in frame.codes)
+    last = r.last_stats.passes[-1]
+    assert (last.reason, last.C, last.codes) == ("light-on-dark, window fitted to left-overs", -20, 2)

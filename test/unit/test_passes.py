@@ -246,15 +246,21 @@ def test_the_sharpened_pass_is_last_whole_frame_when_nothing_was_read_else_aroun
     assert not any(q.sharpen for q in plan_passes(PassOutcome(), [], HD, 89, ReaderOptions.preset("balanced")))
 
 
-def test_after_the_sharpened_pass_its_finder_like_left_overs_get_the_window_that_suits_them():
-    from qrreader.passes import sharpened_fitted
-    p = sharpened_fitted(PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions())
-    assert (p.reason, p.sharpen, p.window, p.C) == ("sharpened, window fitted to left-overs", True, 21, 10)
+def test_after_the_sharpened_and_light_on_dark_passes_their_finder_like_left_overs_get_the_window_that_suits_them():
+    from qrreader.passes import fitted_again
+    sharp = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())[-1]
+    p = fitted_again(sharp, PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions())
+    assert (p.reason, p.sharpen, p.window, p.C, p.pol) == ("sharpened, window fitted to left-overs", True, 21, 10, None)
     assert p.region is not None
-    assert sharpened_fitted(PassOutcome(1, None, (LIKE,), 89), HD, ReaderOptions()) is None    # the window suits
-    assert sharpened_fitted(PassOutcome(1, 21, (UNLIKE,), 21), HD, ReaderOptions()) is None
-    assert sharpened_fitted(PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions(window=41)) is None
-    assert sharpened_fitted(None, HD, ReaderOptions()) is None
+    lod = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())[-2]
+    p = fitted_again(lod, PassOutcome(1, 15, (LIKE,), 15), HD, ReaderOptions())
+    assert (p.reason, p.sharpen, p.window, p.C, p.pol) == ("light-on-dark, window fitted to left-overs", False, 15, -20, 1)
+    assert fitted_again(sharp, PassOutcome(1, None, (LIKE,), 89), HD, ReaderOptions()) is None    # the window suits
+    assert fitted_again(sharp, PassOutcome(1, 21, (UNLIKE,), 21), HD, ReaderOptions()) is None
+    assert fitted_again(sharp, PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions(window=41)) is None
+    assert fitted_again(sharp, None, HD, ReaderOptions()) is None
+    first = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())[0]       # a pass that does not ask for one
+    assert fitted_again(first, PassOutcome(1, 21, (LIKE,), 21), HD, ReaderOptions()) is None
 
 
 def test_photos_larger_than_four_megapixels_get_no_sharpened_pass():
