@@ -90,7 +90,7 @@ class _PairSearch:
                 yield Hypothesis(pts, new, spaced, ma, float(np.arctan2(ax[1], ax[0])))
 
 
-def complete_pairs(frame: Frame, ps: PassState, most: int = 120) -> None:
+def complete_pairs(frame: Frame, ps: PassState, most: int) -> None:
     """Read the lost-finder hypotheses of the pass's left-over pairs, at most `most` of them (options.
     lost_finder_hypotheses); adds to frame.found and ps.used."""
     left = ps.left_over()

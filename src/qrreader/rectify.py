@@ -4,6 +4,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .image import unsharp
+
 QUIET = 4          # modules of margin around the code in the crop
 PX_PER_MODULE = 4  # ZBar reads reliably from about 3 px per module up
 GRID_PPM = 2       # a re-rendered grid is a perfect picture: ZBar reads versions 1-40 at 2 px a module,
@@ -205,5 +207,5 @@ def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str)
         crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
     elif how == "sharpened":
         # unsharp mask, half a module's sigma: a blurred code's module edges steep enough for ZBar's scanner
-        crop = cv2.addWeighted(crop, 2.0, cv2.GaussianBlur(crop, (0, 0), 0.5 * PX_PER_MODULE), -1.0, 0)
+        crop = unsharp(crop, 0.5 * PX_PER_MODULE)
     return crop
