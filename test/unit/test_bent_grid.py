@@ -66,8 +66,8 @@ def test_the_parallelogram_bent_grid_is_offered_only_when_the_timing_patterns_co
 
     class _Frame:
         bent, sharpened, candidates, grey = True, False, [], np.zeros((10, 10), np.uint8)
-    # the fourth corner 10 modules off the parallelogram's
-    quad = Quad(np.array([[0, 0], [100, 0], [140, 140], [0, 100]], np.float64), 25, 4.0, 0, None, [])
+    # the fourth corner 10 modules off the parallelogram's; version 1 (no alignment pattern to search for)
+    quad = Quad(np.array([[0, 0], [100, 0], [140, 140], [0, 100]], np.float64), 21, 4.0, 0, None, [])
     bent = [q.corners[2].tolist() for q, how in guesses(_Frame(), quad, None, crops_only=True) if how == "bentgrid"]
     assert bent == [[140.0, 140.0], [100.0, 100.0]]
     bent = [q for q, how in guesses(_Frame(), quad, None, crops_only=False, likely=True) if how == "bentgrid"]
