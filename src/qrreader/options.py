@@ -29,7 +29,8 @@ EFFORTS = {
                  "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-             "sharpened_frame": False, "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61},
+             "sharpened_frame": False, "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61,
+             "first_pass_pixels": 1_000_000},
 }
 
 

@@ -32,6 +32,8 @@ _NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this m
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 SHARPEN_SIGMA = 1.5      # the sharpened pass's unsharp mask, px (bench/hardcases.py blur bins, docs/tuning.md),
 _SHARPEN_MAX_PIXELS = 4_000_000  # for frames up to this size (12 Mpx photos' blur is wider than 1.5 px: docs/tuning.md)
+SMALL_READ = 3.0         # a scaled-down first pass that read modules under this (its px) reads the whole frame again
+                         # at full size: the scene's other codes may be smaller still (lots/, native size)
 
 
 class Spot(NamedTuple):
@@ -116,6 +118,9 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         roi = regions([s for s in spots if s.finder_like] or spots, h, w,
                       _ROI_MODULES if like else _ROI_MODULES_UNLIKE)
         plan = [Pass(p.scale, p.window, p.C, p.reason, region=roi if p.scale == 1 else None) for p in plan]
+    full = full_size(read_modules, outcome, shape, window, options, first_scale)
+    if full is not None:
+        plan.insert(0, full)     # before any other: it is the full-size first pass the others assume
     tiny = [s for s in spots if s.finder_like and s.module <= TINY_MODULE]
     if left and tiny and not small and auto and options.extra_passes and options.tiny_twice:
         # small frames get this pass whole; in a large one, around finder-like left-overs of tiny modules
@@ -124,8 +129,10 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         plan.append(Pass(0.5, check_odd(2 * (outcome.fit or window)), options.C, "twice the size (tiny modules)",
                          region=roi and tuple((2 * x0, 2 * y0, 2 * x1, 2 * y1) for x0, y0, x1, y1 in roi)))
     f = max(2, int(round(min(h, w) / 600.0)))
-    if auto and min(h, w) >= 800 and not small and options.downscale_when_empty and f != first_scale:
+    if auto and min(h, w) >= 800 and not small and options.downscale_when_empty and \
+            (f != first_scale or first_pass(shape, options).window != check_odd(min(h, w) // f // 6)):
         # ~600 px on the short side: modules too large for any window, blur and print texture shrink with it
+        # (after a first pass of this scale too: its window is half as wide, close/image009)
         plan.append(Pass(f, check_odd(min(h, w) // f // 6), options.C, "scaled down (nothing read)",
                          if_nothing_read=True))
     if auto and options.narrow_when_empty and window > _NARROW_ABOVE * NARROW_WINDOW and first_scale == 1:
@@ -142,6 +149,23 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     if sharp is not None:
         plan.append(sharp)
     return plan
+
+
+def full_size(read_modules, outcome: PassOutcome, shape, window: int, options,
+              first_scale: float = 1) -> Optional[Pass]:
+    """After a first pass scaled down (options.first_pass_pixels, fast): the frame at full size, for the codes
+    whose modules were too small for it. The whole frame when it read nothing or read small codes
+    (SMALL_READ); else around its left-overs that look like finders or are small, if any."""
+    if first_scale == 1:
+        return None
+    if not read_modules:
+        return Pass(1, window, options.C, "full size (nothing read scaled down)", share=FIRST_SHARE)
+    if min(read_modules) < SMALL_READ * first_scale:
+        return Pass(1, window, options.C, "full size (small codes read scaled down)", share=FIRST_SHARE)
+    like = [s for s in outcome.spots if s.finder_like or s.module <= 2 * first_scale]
+    if not like:
+        return None
+    return Pass(1, window, options.C, "full size (left-overs)", region=regions(like, *shape, _ROI_MODULES_UNLIKE))
 
 
 def sharpened(read_modules, outcome: PassOutcome, shape, window: int, options,

@@ -159,7 +159,8 @@ class Reader:
         left = ps.left_over()
         if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
-        like = ps.finder_like if self.options.extra_passes else (lambda i: False)   # only extra passes ask
+        asks = self.options.extra_passes or (first and scale != 1)     # extra passes and full_size ask
+        like = ps.finder_like if asks else (lambda i: False)
         spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i),
                       int(fp.pol[i]))
                  for i in left]

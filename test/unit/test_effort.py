@@ -37,13 +37,23 @@ def test_options_and_effort_together_are_refused():
         qrreader.Reader(ReaderOptions(), effort="fast")
 
 
-def test_fast_reads_a_plain_code_in_one_pass():
+def test_fast_reads_a_plain_code_in_one_pass_at_half_the_size():
     r = qrreader.Reader(effort="fast", backend="numpy")
     frame = np.full((1080, 1920), 255, np.uint8)
-    code = render("fast one pass", scale=6)
+    code = render("fast one pass", scale=8)
     frame[300:300 + code.shape[0], 500:500 + code.shape[1]] = code
     assert [c.text for c in r.decode(frame)] == ["fast one pass"]
-    assert [p.reason for p in r.last_stats.passes] == ["first"] and not r.last_stats.cut_short
+    assert [p.reason for p in r.last_stats.passes] == ["first, 2x smaller"] and not r.last_stats.cut_short
+
+
+def test_fast_reads_small_modules_at_full_size_when_half_the_size_read_nothing():
+    r = qrreader.Reader(effort="fast", backend="numpy")
+    frame = np.full((1080, 1920), 255, np.uint8)
+    code = render("small modules", scale=2)
+    frame[301:301 + code.shape[0], 501:501 + code.shape[1]] = code   # odd: at half size each px mixes two modules
+    assert [c.text for c in r.decode(frame)] == ["small modules"]
+    assert [(p.reason, p.codes) for p in r.last_stats.passes] == [("first, 2x smaller", 0),
+                                                                  ("full size (nothing read scaled down)", 1)]
 
 
 def test_a_deadline_cuts_a_frame_of_texture_short():

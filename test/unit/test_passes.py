@@ -265,3 +265,41 @@ def test_after_the_sharpened_and_light_on_dark_passes_their_finder_like_left_ove
 
 def test_photos_larger_than_four_megapixels_get_no_sharpened_pass():
     assert not any(q.sharpen for q in plan_passes(PassOutcome(), [], (3024, 4032), 252, ReaderOptions()))
+
+
+FAST = ReaderOptions.preset("fast")
+
+
+def after_a_code(outcome, read_modules):
+    """fast's plan at 1080p after a first pass at half the size that read codes (the passes it runs)."""
+    return [p for p in plan_passes(outcome, read_modules, HD, 61, FAST, first_scale=2) if not p.if_nothing_read]
+
+
+def test_after_a_scaled_down_first_pass_that_read_nothing_the_whole_frame_at_full_size_comes_first():
+    """fast at 1080p: modules under ~3 px are lost at half size (curved/image029, fitted to 1080p)."""
+    plan = plan_passes(PassOutcome(), [], HD, 61, FAST, first_scale=2)
+    assert reasons(plan) == ["full size (nothing read scaled down)", "scaled down (nothing read)"]
+    assert (plan[0].scale, plan[0].window, plan[0].region) == (1, 61, None)
+    # the scaled-down pass runs though the first pass had its scale: its window is twice as wide (close/image009)
+    assert (plan[1].scale, plan[1].window) == (2, 91)
+
+
+def test_after_a_scaled_down_first_pass_that_read_small_codes_the_whole_frame_at_full_size():
+    """A sheet of codes at native size (lots/image005): a few read at a quarter of the size, the rest unseen."""
+    assert reasons(after_a_code(PassOutcome(), [5.0])) == ["full size (small codes read scaled down)"]
+
+
+def test_after_a_scaled_down_first_pass_that_read_large_codes_only_its_small_or_finder_like_left_overs():
+    assert after_a_code(PassOutcome(), [8.0]) == []
+    small = Spot(900.0, 500.0, 3.5, False)
+    plan = after_a_code(outcome_of([small], np.array([1.75]), np.array([20]), 45, 2), [8.0])
+    assert reasons(plan) == ["full size (left-overs)"]
+    assert plan[0].scale == 1 and plan[0].region is not None
+    big = Spot(900.0, 500.0, 9.0, False)
+    assert after_a_code(outcome_of([big], np.array([4.5]), np.array([20]), 45, 2), [8.0]) == []
+
+
+def test_no_full_size_pass_after_a_first_pass_at_full_size():
+    assert plan_passes(PassOutcome(), [], HD, 61, FAST) == [
+        p for p in plan_passes(PassOutcome(), [], HD, 61, FAST) if not p.reason.startswith("full size")]
+    assert reasons(plan_passes(PassOutcome(), [], HD, 61, FAST)) == ["scaled down (nothing read)"]
