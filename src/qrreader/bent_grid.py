@@ -45,13 +45,25 @@ def spline_at(model, q: np.ndarray) -> np.ndarray:
         return np.zeros((len(q), 2))
     p, s = model
     k = len(p)
-    return _kernel(np.linalg.norm(q[:, None] - p[None], axis=2)) @ s[:k] + s[k] + q @ s[k + 1:]
+    # squared distances per axis, d^2 log d as d^2 log(d^2) / 2 (0 at d = 0), in place: a version 40 grid's
+    # 31,329 centres against 26 patterns in ~8 ms instead of ~40 (np.linalg.norm of the (m, k, 2) differences)
+    d2 = q[:, 0:1] - p[:, 0]
+    d2 *= d2
+    dy = q[:, 1:2] - p[:, 1]
+    dy *= dy
+    d2 += dy
+    kern = np.maximum(d2, 1e-300, out=dy)
+    np.log(kern, out=kern)
+    kern *= d2
+    kern *= 0.5
+    return kern @ s[:k] + s[k] + q @ s[k + 1:]
 
 
-def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
+def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, min_fit: float = 0.0, stop=None):
     """(module centres (size, size, 2) image px, fit) of a code with these outer corners (TL, TR, BR, BL;
     they only start the search). fit: the patterns' mean correlation, 0 for each not found, which is
-    how well this size fits the code (a wrong size puts the alignment patterns where there are none)."""
+    how well this size fits the code (a wrong size puts the alignment patterns where there are none);
+    the centres are None when fit < min_fit (not computed) or when stop(), asked before each pattern, said True."""
     n = size
     src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
@@ -73,6 +85,8 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
     targets += [(alignment, t, SEARCH) for t in align]
     model, found, corr = None, 0, 0.0
     for tmpl, t, search in targets:
+        if stop is not None and stop():
+            return None, 0.0
         pred = flat(t)[0] + spline_at(model, t[None])[0]
         r = int(np.ceil(search * m + tmpl.shape[0] / 2))
         match = match_near(grey, tmpl, pred, r, 2 * r + 1)       # centred on pred's pixel
@@ -96,14 +110,17 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
         if h2 is not None and np.all(np.isfinite(h2)):
             h = h2
             model = fit_spline(p, a - flat(p))
+    fit = corr / len(targets)
+    if fit < min_fit:
+        return None, fit
     c = np.arange(n) + 0.5
     mx, my = np.meshgrid(c, c)
     q = np.stack([mx, my], axis=-1).reshape(-1, 2)
-    return (flat(q) + spline_at(model, q)).reshape(n, n, 2).astype(np.float32), corr / len(targets)
+    return (flat(q) + spline_at(model, q)).reshape(n, n, 2).astype(np.float32), fit
 
 
-def bent_dark(grey: np.ndarray, corners: np.ndarray, size: int, pol: int):
+def bent_dark(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, stop=None):
     """size x size bool array, True where a module is dark (light for pol 1), sampled on the bent grid;
-    None when the patterns fit it too poorly (MIN_FIT: a wrong size, or texture)."""
-    centres, fit = bent_centres(grey, corners, size, pol)
-    return dark_at(grey, centres, inverted=bool(pol)) if fit >= MIN_FIT else None
+    None when the patterns fit it too poorly (MIN_FIT: a wrong size, or texture), or when stopped."""
+    centres, fit = bent_centres(grey, corners, size, pol, MIN_FIT, stop)
+    return None if centres is None else dark_at(grey, centres, inverted=bool(pol))

@@ -110,11 +110,11 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         frame.budget.spent = True       # no rendering either: the grid's registration takes up to ~20 ms
         return None
     try:
-        crop = render(frame.grey, quad.corners, quad.size, quad.pol, how)
+        crop = render(frame.grey, quad.corners, quad.size, quad.pol, how, stop=frame.budget.past_deadline)
     except cv2.error:
         return None
     if crop is None:
-        return None     # a bent grid that the code's patterns do not fit
+        return None     # a bent grid that the code's patterns do not fit, or a grid the deadline ended
     if not frame.budget.allow(crop.size, exempt, len(frame.found)):
         return None
     try:

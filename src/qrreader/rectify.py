@@ -1,6 +1,8 @@
 """Homography rectification (stage 6): the code's four corners onto a square crop with a quiet zone."""
 from __future__ import annotations
 
+from typing import Optional
+
 import cv2
 import numpy as np
 
@@ -42,15 +44,15 @@ def dark_at(grey: np.ndarray, pts: np.ndarray, inverted: bool = False) -> np.nda
     """size x size bool array from the module centres pts (size, size, 2), image px: True where the grey
     there is darker (lighter, inverted) than the mean of the samples around it (max(5, size / 4) modules)."""
     size = pts.shape[0]
-    vals = cv2.remap(grey, pts[..., 0].copy(), pts[..., 1].copy(), cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+    vals = cv2.remap(grey, np.ascontiguousarray(pts, np.float32), None, cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE).astype(np.float32)   # one 2-channel map: the same samples
     k = max(5, size // 4) | 1
     mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
     return vals > mean if inverted else vals < mean
 
 
 def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False,
-                   register: bool = False) -> np.ndarray:
+                   register: bool = False, stop=None) -> Optional[np.ndarray]:
     """size x size bool array, True where a module is dark (light for an inverted code): grey sampled at
     module centres through the homography, thresholded against the local mean of the samples.
 
@@ -59,26 +61,31 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     (it is the one estimated, not measured: a shadowed code's was 2 modules off and read once moved),
     then the whole grid shifted by up to a quarter module and scaled by up to 1.5 % (corners a third of
     a module off put the samples on module edges: a lots-sheet code had 35 of 441 modules wrong from
-    corners 2.5 px off its labelled ones, and read once registered)."""
+    corners 2.5 px off its labelled ones, and read once registered). stop: a callable asked before each
+    registration candidate; when it says True (the frame's deadline) the grid is abandoned: None."""
     c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
-    base = np.stack([mx, my], axis=-1).reshape(-1, 2)
+    base = np.stack([mx, my], axis=-1).reshape(-1, 1, 2)
     src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
 
-    def sample(h, p=base):
-        pts = cv2.perspectiveTransform(p.reshape(-1, 1, 2).astype(np.float32), h).reshape(size, size, 2)
-        return dark_at(grey, pts, inverted)
+    def sample(h):
+        return dark_at(grey, cv2.perspectiveTransform(base, h).reshape(size, size, 2), inverted)
 
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
     if not (register and 21 <= size <= 177 and (size - 17) % 4 == 0):
         return sample(h)
     mask, fdark = function_patterns(size)
+    fdark = fdark[mask]
     state = {"corners": np.asarray(corners, np.float64), "dark": sample(h)}
-    state["score"] = int(np.count_nonzero(state["dark"][mask] == fdark[mask]))
+    stopped = []
+    state["score"] = int(np.count_nonzero(state["dark"][mask] == fdark))
 
     def consider(cc):
+        if stopped or (stop is not None and stop()):
+            stopped.append(True)
+            return
         d = sample(cv2.getPerspectiveTransform(src, cc.astype(np.float32)))
-        sv = int(np.count_nonzero(d[mask] == fdark[mask]))
+        sv = int(np.count_nonzero(d[mask] == fdark))
         if sv > state["score"]:
             state.update(corners=cc, dark=d, score=sv)
 
@@ -106,7 +113,7 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
 
     if size < 25 or size > 101:
         shift_scale()
-        return state["dark"]
+        return None if stopped else state["dark"]
     # greedy in either order (each can mislead the other), the better of the two
     start = dict(state)
     fourth()
@@ -118,7 +125,7 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     shift_scale()
     if first["score"] > state["score"]:
         state.update(first)
-    return state["dark"]
+    return None if stopped else state["dark"]
 
 
 def alignment_positions(size: int) -> list[int]:
@@ -160,13 +167,15 @@ def function_patterns(size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = GRID_PPM,
-                quiet: int = QUIET, inverted: bool = False, register: bool = True) -> np.ndarray:
+                quiet: int = QUIET, inverted: bool = False, register: bool = True, stop=None) -> Optional[np.ndarray]:
     """The module grid sampled (sample_modules) and rendered as a clean code: `size` x `size` modules of
     ppm px with a white quiet zone, the function patterns (finders, timing, alignment) drawn as the
     standard has them. ZBar then reads a perfect picture; a damaged, stained or unevenly lit code
     that confuses ZBar's own sampling of a crop, or its finder search, often reads this way (ZBar finds
-    the code by its finder patterns first: a stain in one of them hides the whole code from it)."""
-    return draw_grid(sample_modules(grey, corners, size, inverted, register=register), size, ppm, quiet)
+    the code by its finder patterns first: a stain in one of them hides the whole code from it).
+    None when stop (sample_modules) ended it."""
+    dark = sample_modules(grey, corners, size, inverted, register=register, stop=stop)
+    return None if dark is None else draw_grid(dark, size, ppm, quiet)
 
 
 def draw_grid(dark: np.ndarray, size: int, ppm: int = GRID_PPM, quiet: int = QUIET) -> np.ndarray:
@@ -186,18 +195,19 @@ def render_ppm(how: str) -> int:
     return GRID_PPM if how in ("grid", "plaingrid", "bentgrid") else PX_PER_MODULE
 
 
-def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str) -> np.ndarray:
+def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str, stop=None) -> Optional[np.ndarray]:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
     "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the
     module grid sampled, registered on the function patterns and re-rendered clean), "plaingrid" (the same
     unregistered) or "bentgrid" (sampled through a grid that bends to the finder and alignment patterns,
     bent_grid.py; None when they do not fit it). All put the code's corners QUIET modules in from the
-    crop's corners, at render_ppm(how) px a module."""
+    crop's corners, at render_ppm(how) px a module. stop: asked during the grids' searches, which take up to
+    ~20 ms (a version 40 code); True abandons them (None): the frame's deadline bounds its overrun."""
     if how in ("grid", "plaingrid"):
-        return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid")
+        return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid", stop=stop)
     if how == "bentgrid":
         from .bent_grid import bent_dark     # here, not at the top: bent_grid imports rectify
-        dark = bent_dark(grey, corners, size, pol)
+        dark = bent_dark(grey, corners, size, pol, stop)
         return None if dark is None else draw_grid(dark, size)
     crop = rectify(grey, corners, size, background=0 if pol else 255)
     if pol:

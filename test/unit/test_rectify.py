@@ -35,3 +35,22 @@ def test_the_crops_keep_four_px_a_module():
     assert GRID_PPM < PX_PER_MODULE
     assert render_ppm("grid") == render_ppm("plaingrid") == GRID_PPM
     assert {render_ppm(h) for h in ("crop", "binarized", "sharpened")} == {PX_PER_MODULE}
+
+
+@pytest.mark.parametrize("how", ["grid", "bentgrid"])
+def test_a_stop_that_says_true_abandons_the_grids_searches(how):
+    """The frame's deadline is asked during the registration and the bent grid's pattern search (up to
+    ~20 ms for a version 40 code): past it the rendering ends as None; unasked, the same grid as before."""
+    text = "stop %s" % how
+    n = modules(text, error="l", version=7)
+    corners = np.array([[40, 40], [40 + 5 * n, 40], [40 + 5 * n, 40 + 5 * n], [40, 40 + 5 * n]], np.float64)
+    grey = place(code_image(text, scale=5, border=4, error="l", version=7), n, 5, 4, corners,
+                 shape=(80 + 5 * n, 80 + 5 * n))
+    asked = []
+
+    def stop():
+        asked.append(1)
+        return len(asked) > 3
+    assert render(grey, corners, n, 0, how, stop=stop) is None and len(asked) == 4
+    assert np.array_equal(render(grey, corners, n, 0, how, stop=lambda: False), render(grey, corners, n, 0, how))
+    assert ZBar().read(render(grey, corners, n, 0, how))[0] == text
