@@ -45,6 +45,8 @@ BINS = {
     "contrast": [(f"levels={c}", {"contrast": c}) for c in (40, 30, 20, 15, 10)],
     "glare": [(f"peak={p}", {"glare": p}) for p in (100, 200, 300)],
     "shadow": [(f"depth={d}", {"shadow": d, "n_codes": 1}) for d in (0.5, 0.7, 0.85)],  # one edge per frame
+    # white pen strokes round each code in a dim scene (BoofCV's bright_spots photos)
+    "marks": [(f"strokes={k} light={g}", {"marks": k, "dim": g}) for k, g in ((2, 0.6), (2, 0.35), (4, 0.35))],
     "inverted": [(f"px={m}", {"inverted": True, "module": m}) for m in (2.0, 3.0, 4.0)],
     "occlusion": [(f"area={a}", {"occlude": a}) for a in (0.05, 0.1, 0.15)] + [("finder", {"occlude": "finder"})],
     "combo": [("px=2.5 sigma=1", {"module": 2.5, "blur": 1.0}),
@@ -90,7 +92,8 @@ def _rng(seed, factor, label, index):
 def _params(rng, over):
     p = dict(module=float(rng.uniform(3.0, 4.0)), tilt=float(rng.uniform(0, 20)), arc=0.0,
              blur=float(rng.uniform(0.3, 0.7)), motion=0.0, jpeg=None, contrast=None, glare=0.0, shadow=0.0,
-             inverted=False, occlude=None, noise=float(rng.uniform(1.5, 4.0)), n_codes=1 + int(rng.random() < 0.4))
+             inverted=False, occlude=None, noise=float(rng.uniform(1.5, 4.0)), n_codes=1 + int(rng.random() < 0.4),
+             marks=0, dim=1.0)
     p.update(over)
     return p
 
@@ -251,7 +254,9 @@ def make_frame(factor: str, label: str, index: int, seed: int = 0, size=(640, 48
     gain = 0.6 + 0.5 * (grad - grad.min()) / max(float(np.ptp(grad)), 1e-6)
     sx, sy = rng.uniform(0, w), rng.uniform(0, h)
     gain += 0.2 * np.exp(-((xx - sx) ** 2 + (yy - sy) ** 2) / (2 * (0.3 * w) ** 2))
+    gain *= p["dim"]
     light_add = np.zeros_like(scene)
+    marks = np.zeros((h, w), np.uint8)
     codes, drawn = [], []
     for text, q, mat, s, lo, hi, box in _layout(rng, p, w, h, f, pp):
         n = mat.shape[0]
@@ -276,10 +281,14 @@ def make_frame(factor: str, label: str, index: int, seed: int = 0, size=(640, 48
         if p["glare"]:
             sig = rng.uniform(0.12, 0.22) * side_px
             light_add += p["glare"] * np.exp(-((xx - spot[0]) ** 2 + (yy - spot[1]) ** 2) / (2 * sig * sig))
+        if p["marks"]:
+            _strokes(rng, marks, s, n, p["marks"], side_px / n, f, pp)
         codes.append(Code(text, q.version, q.error, corners, p["module"]))
         drawn.append(dict(version=q.version, error=q.error, mode=q.mode, modules=n, light=round(float(light), 1),
                           dark=round(float(dark), 1), occluder=occ and [round(float(x), 2) for x in occ]))
     g = scene * gain + light_add
+    if p["marks"]:
+        g = np.where(marks > 0, rng.uniform(240, 255), g).astype(np.float32)   # white ink: lit as it is, not as paper
     g = cv2.GaussianBlur(g, (0, 0), p["blur"])
     if p["motion"]:
         g = cv2.filter2D(g, -1, _motion_kernel(p["motion"], rng.uniform(0, np.pi)), borderType=cv2.BORDER_REFLECT)
@@ -293,6 +302,19 @@ def make_frame(factor: str, label: str, index: int, seed: int = 0, size=(640, 48
     params = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in p.items()}
     params["codes"] = drawn
     return Frame(grey, codes, params, jpeg)
+
+
+def _strokes(rng, mask, s: Surface, n: int, k: int, module_px: float, f, pp):
+    """k pen strokes along the sides of a code of n modules, 0.5-3 modules out from it (over the quiet
+    zone, some touching the finders), 0.7-1.5 modules wide, drawn into mask (uint8, frame px)."""
+    for side in rng.permutation(4)[:k] if k <= 4 else rng.integers(0, 4, k):
+        d = rng.uniform(0.5, 3.0)
+        t = np.linspace(-1.5, n + 1.5, 24)
+        wob = rng.normal(0, 0.15, len(t)).cumsum() * 0.3     # a hand-drawn line wanders
+        u, v = {0: (t, -d + wob), 1: (n + d + wob, t), 2: (t, n + d + wob), 3: (-d + wob, t)}[int(side)]
+        pts = project(s.point(u, v), f, pp)
+        width = max(1, int(round(rng.uniform(0.7, 1.5) * module_px)))
+        cv2.polylines(mask, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], False, 255, width, cv2.LINE_AA)
 
 
 # ------------------------------------------------------------------ a set

@@ -10,7 +10,7 @@ import numpy as np
 from .budget import ZBarBudget
 from .finders import FinderPatterns
 from .geometry import inside_many
-from .image import unsharp
+from .image import stretch_contrast, unsharp
 from .probes import finder_like
 from .stats import FrameStats
 from .zbar import ZBar
@@ -39,12 +39,20 @@ class Frame:
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
     _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
+    _clipped: Optional[np.ndarray] = None              # the grey image clipped (clipped_view), once made
 
     def sharpened_view(self, sigma: float) -> "Frame":
         """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget."""
         if self._sharp is None:
             self._sharp = unsharp(self.grey, sigma)
         return dataclasses.replace(self, grey=self._sharp)
+
+    def clipped_view(self, level: int) -> "Frame":
+        """This frame with its grey levels above `level` set to it and stretched again (image.stretch_contrast: a
+        dark frame's code gets the full range), sharing what was read and the budget."""
+        if self._clipped is None:
+            self._clipped = stretch_contrast(np.minimum(self.grey, np.uint8(level)))
+        return dataclasses.replace(self, grey=self._clipped)
 
 
 @dataclass

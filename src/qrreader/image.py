@@ -1,6 +1,8 @@
 """Input checks and grey conversion (stage 0)."""
 from __future__ import annotations
 
+from typing import Optional
+
 import cv2
 import numpy as np
 
@@ -68,3 +70,23 @@ def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
 def unsharp(grey: np.ndarray, sigma: float, amount: float = 1.0) -> np.ndarray:
     """The image unsharp-masked: grey + amount * (grey - its Gaussian blur of `sigma` px), saturated to uint8."""
     return cv2.addWeighted(grey, 1.0 + amount, cv2.GaussianBlur(grey, (0, 0), sigma), -amount, 0)
+
+
+BRIGHT_SHARE = 0.97      # bright_marks: the clip level is the grey level below this share of the unsaturated pixels,
+BRIGHT_TAIL = 0.005, 0.05  # and marks are this share of pixels halfway or more from it to white (more: a
+                           # bright region or a binary image, not marks),
+BRIGHT_ROOM = 200        # with the level at most this (room above it for marks to bias a window's mean)
+
+
+def bright_marks(grey: np.ndarray) -> Optional[int]:
+    """The level to clip a frame's grey at when it has bright marks (pen strokes, lamps, specular spots:
+    0.5-5 % of the pixels far above BRIGHT_SHARE of the rest), else None. Such marks raise the threshold
+    window's mean around a code until its quiet zone turns dark (bright_spots/image027: a pen line round a
+    code on a dark clipboard). From every 4th pixel of every 4th row; levels of 250 and up count as saturated."""
+    hist = cv2.calcHist([np.ascontiguousarray(grey[::4, ::4])], [0], None, [256], [0, 256]).ravel()
+    cdf = np.cumsum(hist[:250]) / max(hist[:250].sum(), 1.0)
+    level = int(np.searchsorted(cdf, BRIGHT_SHARE))
+    tail = hist[(level + 256) // 2:].sum() / max(hist.sum(), 1.0)
+    if level > BRIGHT_ROOM or not BRIGHT_TAIL[0] <= tail <= BRIGHT_TAIL[1]:
+        return None
+    return level

@@ -14,6 +14,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Optional
 
+import numpy as np
+
 from . import scan as _scan
 from .backends import BACKENDS
 from .threshold import MAX_WINDOW, auto_window, check_window
@@ -25,12 +27,12 @@ EFFORTS = {
     "thorough": {},
     "balanced": {"lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
                  "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-                 "sharpened_frame": False, "small_frame_pixels": 250_000, "zbar_budget": 30, "zbar_pixels": 2_000_000,
-                 "max_failures": 6},
+                 "sharpened_frame": False, "bright_marks": False, "small_frame_pixels": 250_000, "zbar_budget": 30,
+                 "zbar_pixels": 2_000_000, "max_failures": 6},
     "fast": {"extra_passes": False, "lost_finders": False, "faint_when_empty": False, "narrow_when_empty": False,
              "light_on_dark": False, "lost_third": False, "sharpened_guess": False, "bent_grid": False,
-             "sharpened_frame": False, "max_failures": 4, "zbar_budget": 12, "largest_auto_window": 61,
-             "first_pass_pixels": 1_000_000},
+             "sharpened_frame": False, "bright_marks": False, "max_failures": 4, "zbar_budget": 12,
+             "largest_auto_window": 61, "first_pass_pixels": 1_000_000},
 }
 
 
@@ -61,6 +63,7 @@ class ReaderOptions:
     light_on_dark: bool = True            # a frame that read nothing (or a light-on-dark code) again at offset -2C, for light-on-dark finders
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
     sharpened_frame: bool = True          # last, the frame unsharp-masked where nothing was read or finders are left (blur)
+    bright_marks: bool = True             # a frame with bright marks (image.bright_marks): again with them clipped
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
@@ -89,6 +92,12 @@ class ReaderOptions:
             object.__setattr__(self, "window", check_window(self.window))
         if not 15 <= int(self.largest_auto_window) <= MAX_WINDOW:
             raise ValueError(f"largest_auto_window must be in 15..{MAX_WINDOW}, got {self.largest_auto_window!r}")
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.type in ("bool", bool) and not isinstance(v, (bool, np.bool_)):
+                if not (isinstance(v, int) and v in (0, 1)):
+                    raise ValueError(f"{f.name} must be True or False, got {v!r}")   # "False" would read as true
+                object.__setattr__(self, f.name, bool(v))
         for name in ("C", "tol_module", "tol_centre", "max_hits_per_line", "max_candidates", "max_failures",
                      "small_frame_pixels", "first_pass_pixels", "zbar_budget", "zbar_pixels", "largest_auto_window",
                      "lost_finder_hypotheses"):

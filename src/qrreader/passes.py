@@ -68,6 +68,7 @@ class Pass:
     pol: Optional[int] = None         # only the finder patterns of this polarity (None: both)
     sharpen: bool = False             # the frame unsharp-masked (SHARPEN_SIGMA) for this pass, scan and crops
     follow: bool = False              # its own finder-like left-overs get a pass at their window after it (fitted_again)
+    clip: Optional[int] = None        # the frame's grey levels above this clipped to it for this pass, scan and crops
 
 
 def first_pass(shape, options) -> Pass:
@@ -81,11 +82,11 @@ def first_pass(shape, options) -> Pass:
 
 
 def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options,
-                first_scale: float = 1, read_inverted: bool = False) -> List[Pass]:
+                first_scale: float = 1, read_inverted: bool = False, clip: Optional[int] = None) -> List[Pass]:
     """The passes after the first. read_modules: module sizes (px) of the codes the first pass read;
     window: the automatic (or given) one at full resolution; options: the ReaderOptions; first_scale: the
     first pass's (a scaled-down pass of the same scale is not run again); read_inverted: whether one of
-    the codes read is light-on-dark."""
+    the codes read is light-on-dark; clip: image.bright_marks' level of the frame (None: it has none)."""
     h, w = shape
     auto = options.window is None               # fitted windows only when the user gave none
     small = h * w <= options.small_frame_pixels
@@ -148,6 +149,10 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     sharp = sharpened(read_modules, outcome, shape, window, options, first_scale)
     if sharp is not None:
         plan.append(sharp)
+    if clip is not None and options.bright_marks and first_scale == 1:
+        # the frame with its bright marks clipped, then stretched (image.bright_marks); last: it reads rarely,
+        # and its ZBar calls starved the sharpened pass of a curved code (hard cases combo/arc40_length4_006)
+        plan.append(Pass(1, window, options.C, "bright marks clipped", clip=clip))
     return plan
 
 

@@ -21,7 +21,7 @@ from .frame import Frame, PassState, covered
 from .geometry import inside
 from .grouping import find_triplets
 from .guesses import UNCOUNTED, read_triplet, timing_count
-from .image import stretch_contrast, to_grey
+from .image import bright_marks, stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
 from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes,
@@ -89,8 +89,9 @@ class Reader:
         window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
         outcome = self._run(frame, first, first=True)
+        clip = bright_marks(grey) if o.bright_marks else None
         for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,
-                             any(c.inverted for c in frame.found)):
+                             any(c.inverted for c in frame.found), clip):
             if frame.budget.past_deadline():
                 break
             if not (p.if_nothing_read and frame.found):
@@ -108,6 +109,8 @@ class Reader:
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:
         """One threshold pass; adds what it reads to frame.found. The first and p.follow ones return their PassOutcome."""
+        if p.clip is not None:
+            frame = frame.clipped_view(p.clip)
         if p.sharpen:
             # scan and crops from the sharpened frame: the crops' edges are what ZBar needs steeper (docs/tuning.md)
             frame = frame.sharpened_view(SHARPEN_SIGMA)

@@ -26,9 +26,10 @@ def test_an_effort_is_a_preset_that_overrides_change():
 
 
 @pytest.mark.parametrize("bad, err", [(dict(effort="quick"), ValueError), (dict(deadline_ms=0), ValueError),
-                                      (dict(zbar_calls=3), TypeError), (dict(largest_auto_window=7), ValueError)])
+                                      (dict(zbar_calls=3), TypeError), (dict(largest_auto_window=7), ValueError),
+                                      (dict(bright_marks="False"), ValueError)])   # a string would read as true
 def test_bad_options_are_refused_by_name(bad, err):
-    with pytest.raises(err, match="quick|deadline_ms|zbar_calls|largest_auto_window"):
+    with pytest.raises(err, match="quick|deadline_ms|zbar_calls|largest_auto_window|bright_marks"):
         qrreader.Reader(backend="numpy", **bad)
 
 

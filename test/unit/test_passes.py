@@ -303,3 +303,13 @@ def test_no_full_size_pass_after_a_first_pass_at_full_size():
     assert plan_passes(PassOutcome(), [], HD, 61, FAST) == [
         p for p in plan_passes(PassOutcome(), [], HD, 61, FAST) if not p.reason.startswith("full size")]
     assert reasons(plan_passes(PassOutcome(), [], HD, 61, FAST)) == ["scaled down (nothing read)"]
+
+
+def test_a_frame_with_bright_marks_gets_them_clipped_last_whatever_was_read():
+    plan = plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions(), clip=90)
+    assert reasons(plan) == ["bright marks clipped"]
+    assert (plan[0].clip, plan[0].region, plan[0].if_nothing_read) == (90, None, False)
+    assert reasons(plan_passes(PassOutcome(), [], MID, 41, ReaderOptions(), clip=90))[-2:] == [
+        "sharpened (nothing read)", "bright marks clipped"]
+    assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions()) == []
+    assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions.preset("balanced"), clip=90) == []

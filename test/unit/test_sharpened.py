@@ -50,5 +50,5 @@ def test_the_sharpened_pass_reads_a_blurred_code_that_no_other_pass_locates():
     assert text not in [c.text for c in qrreader.Reader(backend="numpy", sharpened_frame=False).decode(frame.grey)]
     reader = qrreader.Reader(backend="numpy")
     assert [c.text for c in reader.decode(frame.grey)] == [text]
-    assert reader.last_stats.passes[-1].reason == "sharpened (nothing read)"
+    assert [p.reason for p in reader.last_stats.passes if p.codes] == ["sharpened (nothing read)"]
     assert not ReaderOptions.preset("balanced").sharpened_frame and not ReaderOptions.preset("fast").sharpened_frame
