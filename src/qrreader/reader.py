@@ -90,10 +90,17 @@ class Reader:
         first = first_pass(grey.shape, o)
         outcome = self._run(frame, first, first=True)
         clip = bright_marks(grey) if o.bright_marks else None
+        # twice the first pass's threshold and scan time per pixel: a later pass is not started when its own would
+        # end past the deadline (a 12 Mpx photo's whole-frame pass: 55-110 ms of kernels, then its finders)
+        rate = 2.0 * frame.stats.threshold_scan_ms / max(_pass_pixels(first, grey.shape), 1)
         for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,
                              any(c.inverted for c in frame.found), clip):
             if frame.budget.past_deadline():
                 break
+            left = frame.budget.remaining()
+            if left is not None and rate * _pass_pixels(p, grey.shape) > 1e3 * left:
+                frame.budget.cut_short = True
+                continue
             if not (p.if_nothing_read and frame.found):
                 outcome = self._run(frame, p)
                 nxt = fitted_again(p, outcome, grey.shape, o)
@@ -237,6 +244,13 @@ class Reader:
                 continue
             found.append(code)
             ps.cover(code)
+
+
+def _pass_pixels(p: Pass, shape) -> float:
+    """How many pixels a pass thresholds: its boxes (in its own pixels), or the whole frame at its scale."""
+    if p.region is not None:
+        return float(sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in p.region))
+    return shape[0] * shape[1] / (p.scale * p.scale)
 
 
 def _enlarged_boxes(grey: np.ndarray, scale: float, boxes) -> np.ndarray:

@@ -99,3 +99,15 @@ def test_the_exempt_zbar_calls_are_half_the_levels_budget():
         b.start_pass(1.0, 0)
         allowed = sum(b.allow(1000, True, 0) for _ in range(3 * calls))
         assert allowed == calls + exempt and b.exempt_calls == exempt
+
+
+def test_a_pass_is_costed_by_the_pixels_it_thresholds():
+    """Under a deadline a pass whose threshold and scan would end past it (at twice the first pass's time per
+    pixel) is not started: a 12 Mpx photo's whole-frame pass takes 55-110 ms of kernels (docs/tuning.md)."""
+    from qrreader.passes import Pass
+    from qrreader.reader import _pass_pixels
+    assert _pass_pixels(Pass(1, 41, 10, "whole"), (1080, 1920)) == 1080 * 1920
+    assert _pass_pixels(Pass(2, 41, 10, "half"), (1080, 1920)) == 540 * 960
+    assert _pass_pixels(Pass(0.5, 41, 10, "twice"), (480, 640)) == 960 * 1280
+    assert _pass_pixels(Pass(1, 41, 10, "boxes", region=((0, 0, 128, 256), (512, 0, 640, 128))), (480, 640)) == \
+        128 * 256 + 128 * 128
