@@ -45,14 +45,14 @@ class Frame:
         """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget."""
         if self._sharp is None:
             self._sharp = unsharp(self.grey, sigma)
-        return dataclasses.replace(self, grey=self._sharp)
+        return dataclasses.replace(self, grey=self._sharp, _sharp=None, _clipped=None)   # the view's own caches
 
     def clipped_view(self, level: int) -> "Frame":
         """This frame with its grey levels above `level` set to it and stretched again (image.stretch_contrast: a
         dark frame's code gets the full range), sharing what was read and the budget."""
         if self._clipped is None:
             self._clipped = stretch_contrast(np.minimum(self.grey, np.uint8(level)))
-        return dataclasses.replace(self, grey=self._clipped)
+        return dataclasses.replace(self, grey=self._clipped, _sharp=None, _clipped=None)
 
 
 @dataclass
