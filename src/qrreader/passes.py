@@ -27,7 +27,9 @@ _READ_SMALL_PIXELS = 250_000  # frames this small get the pass at twice the size
 LIGHT_ON_DARK_BIAS = 2   # the light-on-dark pass's offset: -2C (-C reads 4 of 21 blurred 2 px codes, -2C 8: docs/tuning.md)
 _TINY_ROI_MODULES = 120  # modules around them (a version 25 code from one of its finders)
 TINY_MODULE = 2.5        # left-over finder modules (px) this small get the pass at twice the size around them
-NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one),
+NARROW_WINDOW = 41       # the narrow-window pass's window (VGA's automatic one), at least,
+_NARROW_RATIO = 0.45     # and this share of the automatic one (1080p's 91 -> 41; 4K's 181 -> 81: a 41 px window
+                         # on 4K clutter cost ~230 ms of ZBar on texture crops, docs/tuning.md),
 _NARROW_ABOVE = 1.5      # for frames whose automatic window is more than this many times as wide
 MAX_LEFT_OVER = 40       # more left-over patterns than this are texture: no more passes, no lost-finder pairs
 SHARPEN_SIGMA = 1.5      # the sharpened pass's unsharp mask, px (bench/hardcases.py blur bins, docs/tuning.md),
@@ -139,7 +141,8 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     if auto and options.narrow_when_empty and window > _NARROW_ABOVE * NARROW_WINDOW and first_scale == 1:
         # a large frame's window holds clutter that outweighs a faint code's few levels (bench/hardcases.py
         # contrast bins at 1920x1080; docs/tuning.md)
-        plan.append(Pass(1, NARROW_WINDOW, options.C // 2, "narrow window (nothing read)", if_nothing_read=True))
+        narrow = max(NARROW_WINDOW, check_odd(round(_NARROW_RATIO * window)))
+        plan.append(Pass(1, narrow, options.C // 2, "narrow window (nothing read)", if_nothing_read=True))
     lod = light_on_dark(read_modules, read_inverted, outcome, shape, options, first_scale)
     if lod is not None:
         plan.append(lod)

@@ -313,3 +313,11 @@ def test_a_frame_with_bright_marks_gets_them_clipped_last_whatever_was_read():
         "sharpened (nothing read)", "bright marks clipped"]
     assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions()) == []
     assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions.preset("balanced"), clip=90) == []
+
+
+def test_the_narrow_window_is_41_px_up_to_1080p_and_grows_with_the_automatic_one_above():
+    narrow = [p for p in plan_passes(PassOutcome(), [], (2160, 3840), 181, ReaderOptions())
+              if p.reason == "narrow window (nothing read)"]
+    assert narrow[0].window == 81
+    narrow = [p for p in plan_passes(PassOutcome(), [], HD, 91, ReaderOptions()) if p.reason.startswith("narrow")]
+    assert narrow[0].window == 41
