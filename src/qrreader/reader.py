@@ -160,7 +160,7 @@ class Reader:
         s.corners_decode_ms += 1e3 * (t3 - t2)
         s.budget_spent |= frame.budget.spent
         s.passes.append(PassStats(p.reason, p.scale, p.window, p.C, dark.size if p.region is None else
-                                  sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in p.region), len(p.region or ()),
+                                  int(_pass_pixels(p, grey.shape)), len(p.region or ()),
                                   1e3 * (t3 - t0), len(frame.found) - codes0, frame.budget.used_calls - calls0))
         if not (first or p.follow):
             return None

@@ -300,9 +300,8 @@ def test_after_a_scaled_down_first_pass_that_read_large_codes_only_its_small_or_
 
 
 def test_no_full_size_pass_after_a_first_pass_at_full_size():
-    assert plan_passes(PassOutcome(), [], HD, 61, FAST) == [
-        p for p in plan_passes(PassOutcome(), [], HD, 61, FAST) if not p.reason.startswith("full size")]
     assert reasons(plan_passes(PassOutcome(), [], HD, 61, FAST)) == ["scaled down (nothing read)"]
+    assert reasons(plan_passes(PassOutcome(), [5.0], HD, 61, FAST)) == ["scaled down (nothing read)"]
 
 
 def test_a_frame_with_bright_marks_gets_them_clipped_last_whatever_was_read():
