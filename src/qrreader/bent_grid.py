@@ -12,7 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .rectify import alignment_positions, dark_at
+from .rectify import alignment_positions, best_dark, function_patterns
 from .templates import ALIGNMENT_CELLS, FINDER_CELLS, draw_pattern, match_near
 
 SEARCH = 2.0       # modules around the predicted centre where an alignment pattern is looked for
@@ -119,8 +119,12 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, min
     return (flat(q) + spline_at(model, q)).reshape(n, n, 2).astype(np.float32), fit
 
 
-def bent_dark(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, stop=None):
-    """size x size bool array, True where a module is dark (light for pol 1), sampled on the bent grid;
-    None when the patterns fit it too poorly (MIN_FIT: a wrong size, or texture), or when stopped."""
+def bent_dark(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, stop=None, deblur: bool = True):
+    """size x size bool array, True where a module is dark (light for pol 1), sampled on the bent grid
+    (plain or deblurred: rectify.best_dark); None when the patterns fit it too poorly (MIN_FIT: a wrong
+    size, or texture), or when stopped."""
     centres, fit = bent_centres(grey, corners, size, pol, MIN_FIT, stop)
-    return None if centres is None else dark_at(grey, centres, inverted=bool(pol))
+    if centres is None:
+        return None
+    mask, fdark = function_patterns(size)
+    return best_dark(grey, centres, bool(pol), mask, fdark[mask], deblur)[0]

@@ -38,6 +38,7 @@ class Frame:
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
+    deblur: bool = False                               # ReaderOptions.deblurred_grid
     _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
     _clipped: Optional[np.ndarray] = None              # the grey image clipped (clipped_view), once made
 

@@ -64,6 +64,7 @@ class ReaderOptions:
     sharpened_guess: bool = True          # a located code that no rendering read: its crop unsharp-masked once more (blur)
     sharpened_frame: bool = True          # last, the frame unsharp-masked where nothing was read or finders are left (blur)
     bright_marks: bool = True             # a frame with bright marks (image.bright_marks): again with them clipped
+    deblurred_grid: bool = True           # a grid's modules also decided with the blur's neighbour share taken out (rectify.best_dark)
     bent_grid: bool = True                # a located code that no rendering read: its grid sampled bent to its patterns (curved)
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost

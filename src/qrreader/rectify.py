@@ -43,16 +43,51 @@ def module_centres(corners: np.ndarray, size: int, mx: np.ndarray, my: np.ndarra
 def dark_at(grey: np.ndarray, pts: np.ndarray, inverted: bool = False) -> np.ndarray:
     """size x size bool array from the module centres pts (size, size, 2), image px: True where the grey
     there is darker (lighter, inverted) than the mean of the samples around it (max(5, size / 4) modules)."""
-    size = pts.shape[0]
-    vals = cv2.remap(grey, np.ascontiguousarray(pts, np.float32), None, cv2.INTER_LINEAR,
+    return darker(module_samples(grey, pts), inverted)
+
+
+def module_samples(grey: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """The grey (float32, size x size) at the module centres pts (size, size, 2), image px."""
+    return cv2.remap(grey, np.ascontiguousarray(pts, np.float32), None, cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).astype(np.float32)   # one 2-channel map: the same samples
-    k = max(5, size // 4) | 1
+
+
+def darker(vals: np.ndarray, inverted: bool = False) -> np.ndarray:
+    """True where a module sample is darker (lighter, inverted) than the mean of those around it
+    (max(5, size / 4) modules)."""
+    k = max(5, vals.shape[0] // 4) | 1
     mean = cv2.blur(vals, (k, k), borderType=cv2.BORDER_REPLICATE)
     return vals > mean if inverted else vals < mean
 
 
+_NEIGHBOURS = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], np.float32) / 4
+DEBLUR = 1.0        # blur_deconvolve's amount for the grids (docs/tuning.md: 0.5 and 2 read fewer)
+
+
+def blur_deconvolve(vals: np.ndarray, amount: float) -> np.ndarray:
+    """Module samples (size x size float32) with their neighbours' share taken out: v + amount * (v - mean
+    of the 4 neighbours). Blur of half a module or more mixes each module centre with its neighbours, until a
+    lone module is nearer its surroundings' grey than its own (blurred/image005's timing patterns)."""
+    return vals + amount * (vals - cv2.filter2D(vals, -1, _NEIGHBOURS, borderType=cv2.BORDER_REPLICATE))
+
+
+def best_dark(grey: np.ndarray, pts: np.ndarray, inverted: bool, mask: np.ndarray, fdark: np.ndarray,
+              deblur: bool = True):
+    """(dark, score): of the plain and the deblurred module decisions (darker), the one whose function
+    patterns agree with the standard's in more modules (the plain one on a tie; deblur False: the plain
+    one); score is that count."""
+    vals = module_samples(grey, pts)
+    best = None
+    for v in (vals, blur_deconvolve(vals, DEBLUR)) if deblur else (vals,):
+        d = darker(v, inverted)
+        sv = int(np.count_nonzero(d[mask] == fdark))
+        if best is None or sv > best[1]:
+            best = (d, sv)
+    return best
+
+
 def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False,
-                   register: bool = False, stop=None) -> Optional[np.ndarray]:
+                   register: bool = False, stop=None, deblur: bool = True) -> Optional[np.ndarray]:
     """size x size bool array, True where a module is dark (light for an inverted code): grey sampled at
     module centres through the homography, thresholded against the local mean of the samples.
 
@@ -62,30 +97,33 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     then the whole grid shifted by up to a quarter module and scaled by up to 1.5 % (corners a third of
     a module off put the samples on module edges: a lots-sheet code had 35 of 441 modules wrong from
     corners 2.5 px off its labelled ones, and read once registered). stop: a callable asked before each
-    registration candidate; when it says True (the frame's deadline) the grid is abandoned: None."""
+    registration candidate; when it says True (the frame's deadline) the grid is abandoned: None.
+    deblur: each grid's modules decided plain and deblurred, the better on the function patterns (best_dark)."""
     c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
     base = np.stack([mx, my], axis=-1).reshape(-1, 1, 2)
     src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
 
-    def sample(h):
-        return dark_at(grey, cv2.perspectiveTransform(base, h).reshape(size, size, 2), inverted)
+    def centres(h):
+        return cv2.perspectiveTransform(base, h).reshape(size, size, 2)
 
     h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
-    if not (register and 21 <= size <= 177 and (size - 17) % 4 == 0):
-        return sample(h)
+    if not (21 <= size <= 177 and (size - 17) % 4 == 0):
+        return dark_at(grey, centres(h), inverted)
     mask, fdark = function_patterns(size)
     fdark = fdark[mask]
-    state = {"corners": np.asarray(corners, np.float64), "dark": sample(h)}
+    dark, score = best_dark(grey, centres(h), inverted, mask, fdark, deblur)
+    if not register:
+        return dark
+    state = {"corners": np.asarray(corners, np.float64), "dark": dark, "score": score}
     stopped = []
-    state["score"] = int(np.count_nonzero(state["dark"][mask] == fdark))
 
     def consider(cc):
         if stopped or (stop is not None and stop()):
             stopped.append(True)
             return
-        d = sample(cv2.getPerspectiveTransform(src, cc.astype(np.float32)))
-        sv = int(np.count_nonzero(d[mask] == fdark))
+        d, sv = best_dark(grey, centres(cv2.getPerspectiveTransform(src, cc.astype(np.float32))), inverted,
+                          mask, fdark, deblur)
         if sv > state["score"]:
             state.update(corners=cc, dark=d, score=sv)
 
@@ -167,14 +205,15 @@ def function_patterns(size: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def render_grid(grey: np.ndarray, corners: np.ndarray, size: int, ppm: int = GRID_PPM,
-                quiet: int = QUIET, inverted: bool = False, register: bool = True, stop=None) -> Optional[np.ndarray]:
+                quiet: int = QUIET, inverted: bool = False, register: bool = True, stop=None,
+                deblur: bool = True) -> Optional[np.ndarray]:
     """The module grid sampled (sample_modules) and rendered as a clean code: `size` x `size` modules of
     ppm px with a white quiet zone, the function patterns (finders, timing, alignment) drawn as the
     standard has them. ZBar then reads a perfect picture; a damaged, stained or unevenly lit code
     that confuses ZBar's own sampling of a crop, or its finder search, often reads this way (ZBar finds
     the code by its finder patterns first: a stain in one of them hides the whole code from it).
     None when stop (sample_modules) ended it."""
-    dark = sample_modules(grey, corners, size, inverted, register=register, stop=stop)
+    dark = sample_modules(grey, corners, size, inverted, register=register, stop=stop, deblur=deblur)
     return None if dark is None else draw_grid(dark, size, ppm, quiet)
 
 
@@ -195,19 +234,21 @@ def render_ppm(how: str) -> int:
     return GRID_PPM if how in ("grid", "plaingrid", "bentgrid") else PX_PER_MODULE
 
 
-def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str, stop=None) -> Optional[np.ndarray]:
+def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str, stop=None,
+           deblur: bool = True) -> Optional[np.ndarray]:
     """One rendering of a located code for ZBar, dark modules on light: "crop" (the homography crop),
     "binarized" (the crop adaptively thresholded), "sharpened" (the crop unsharp-masked), "grid" (the
     module grid sampled, registered on the function patterns and re-rendered clean), "plaingrid" (the same
     unregistered) or "bentgrid" (sampled through a grid that bends to the finder and alignment patterns,
     bent_grid.py; None when they do not fit it). All put the code's corners QUIET modules in from the
     crop's corners, at render_ppm(how) px a module. stop: asked during the grids' searches, which take up to
-    ~20 ms (a version 40 code); True abandons them (None): the frame's deadline bounds its overrun."""
+    ~20 ms (a version 40 code); True abandons them (None): the frame's deadline bounds its overrun.
+    deblur: the grids' modules decided deblurred too where that fits the function patterns better (best_dark)."""
     if how in ("grid", "plaingrid"):
-        return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid", stop=stop)
+        return render_grid(grey, corners, size, inverted=bool(pol), register=how == "grid", stop=stop, deblur=deblur)
     if how == "bentgrid":
         from .bent_grid import bent_dark     # here, not at the top: bent_grid imports rectify
-        dark = bent_dark(grey, corners, size, pol, stop)
+        dark = bent_dark(grey, corners, size, pol, stop, deblur)
         return None if dark is None else draw_grid(dark, size)
     crop = rectify(grey, corners, size, background=0 if pol else 255)
     if pol:

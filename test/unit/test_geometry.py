@@ -206,8 +206,8 @@ def test_timing_size_of_texture_is_none():
 
 @pytest.mark.parametrize("shift", [0.3, 0.4])
 def test_registered_grid_recovers_corners_a_third_of_a_module_off(shift):
-    """Corners 0.3-0.4 module off put the module samples on module edges (over a hundred of 841 wrong on
-    a blurred v3 code); registered on the function patterns, the grid is right again and reads."""
+    """Corners 0.3-0.4 module off put the module samples on module edges (94-245 of 841 wrong on a
+    blurred v3 code); registered on the function patterns, the grid is right again and reads."""
     import cv2
     import segno
     from qrreader.rectify import render_grid, sample_modules
@@ -216,7 +216,7 @@ def test_registered_grid_recovers_corners_a_third_of_a_module_off(shift):
     n, ppm, q = m.shape[0], 6, 4
     img = cv2.GaussianBlur((np.kron(~np.pad(m, q), np.ones((ppm, ppm), bool)) * 255).astype(np.uint8), (0, 0), 2.0)
     c = (np.array([[q, q], [q + n, q], [q + n, q + n], [q, q + n]], float) + shift) * ppm
-    assert (sample_modules(img, c, n) != m).sum() > 100
+    assert (sample_modules(img, c, n) != m).sum() > 80
     assert (sample_modules(img, c, n, register=True) != m).sum() <= 3
     assert ZBar().read(render_grid(img, c, n, register=False)) is None
     assert ZBar().read(render_grid(img, c, n))[0] == "registered grid"
@@ -235,7 +235,8 @@ def test_registered_grid_moves_a_fourth_corner_two_modules_off():
     c = np.array([[q, q], [q + n, q], [q + n, q + n], [q, q + n]], float) * ppm
     c[2] += np.array([2.0, 1.5]) * ppm
     assert (sample_modules(img, c, n) != m).sum() > 60
-    assert (sample_modules(img, c, n, register=True) != m).sum() <= 10    # error correction does the rest
+    # 7 plain; 11 since the deblurred decision scores its function patterns better: error correction does the rest
+    assert (sample_modules(img, c, n, register=True) != m).sum() <= 12
     assert ZBar().read(render_grid(img, c, n, register=False)) is None
     assert ZBar().read(render_grid(img, c, n))[0] == "fourth corner"
 

@@ -18,9 +18,10 @@ def frame():
 
 def test_the_sharpened_guess_reads_a_blurred_code_the_other_renderings_miss(frame):
     text = frame.codes[0].text
-    plain = qrreader.Reader(backend="numpy", sharpened_guess=False, sharpened_frame=False)   # the pass reads it too
+    # the sharpened pass reads it too, and so does the deblurred grid (test_deblur.py)
+    plain = qrreader.Reader(backend="numpy", sharpened_guess=False, sharpened_frame=False, deblurred_grid=False)
     assert text not in [c.text for c in plain.decode(frame.grey)]
-    assert [c.text for c in qrreader.Reader(backend="numpy").decode(frame.grey)] == [text]
+    assert [c.text for c in qrreader.Reader(backend="numpy", deblurred_grid=False).decode(frame.grey)] == [text]
 
 
 def test_the_sharpened_crop_is_the_crop_with_steeper_edges():
