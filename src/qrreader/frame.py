@@ -39,21 +39,24 @@ class Frame:
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
     deblur: bool = False                               # ReaderOptions.deblurred_grid
+    grid_grey: Optional[np.ndarray] = None             # what the grids sample, when not grey (sharpened_view)
     _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
     _clipped: Optional[np.ndarray] = None              # the grey image clipped (clipped_view), once made
 
     def sharpened_view(self, sigma: float) -> "Frame":
-        """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget."""
+        """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget.
+        Its grids sample the grey before the mask (grid_grey): they take blur out of their own samples
+        (rectify.best_dark), and the mask's overshoot misled them (blurred/image045, test_deblur.py)."""
         if self._sharp is None:
             self._sharp = unsharp(self.grey, sigma)
-        return dataclasses.replace(self, grey=self._sharp, _sharp=None, _clipped=None)   # the view's own caches
+        return dataclasses.replace(self, grey=self._sharp, grid_grey=self.grey, _sharp=None, _clipped=None)   # the view's own caches
 
     def clipped_view(self, level: int) -> "Frame":
         """This frame with its grey levels above `level` set to it and stretched again (image.stretch_contrast: a
         dark frame's code gets the full range), sharing what was read and the budget."""
         if self._clipped is None:
             self._clipped = stretch_contrast(np.minimum(self.grey, np.uint8(level)))
-        return dataclasses.replace(self, grey=self._clipped, _sharp=None, _clipped=None)
+        return dataclasses.replace(self, grey=self._clipped, grid_grey=None, _sharp=None, _clipped=None)
 
 
 @dataclass

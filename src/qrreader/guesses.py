@@ -110,7 +110,8 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         frame.budget.spent = True       # no rendering either: the grid's registration takes up to ~20 ms
         return None
     try:
-        crop = render(frame.grey, quad.corners, quad.size, quad.pol, how, stop=frame.budget.past_deadline,
+        grey = frame.grid_grey if frame.grid_grey is not None and render_ppm(how) != PX_PER_MODULE else frame.grey
+        crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=frame.budget.past_deadline,
                       deblur=frame.deblur)
     except cv2.error:
         return None

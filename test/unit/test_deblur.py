@@ -58,3 +58,16 @@ def test_the_reader_reads_a_blurred_hard_case_by_its_deblurred_grid():
 def test_every_effort_decides_grids_deblurred_too():
     # it costs no ZBar call: the registration compares one more decision of the same samples
     assert all(ReaderOptions.preset(e).deblurred_grid for e in ("fast", "balanced", "thorough"))
+
+
+def test_a_sharpened_views_grids_sample_the_grey_before_the_mask():
+    # blurred/image045 (BoofCV dev half): only the sharpened pass located its code at the right size, and its
+    # grid read from the plain grey, deblurred, not from the unsharp-masked one
+    from qrreader.budget import ZBarBudget
+    from qrreader.frame import Frame
+    grey = cv2.GaussianBlur(np.kron(np.eye(8, dtype=np.uint8) * 255, np.ones((8, 8), np.uint8)), (0, 0), 2)
+    f = Frame(grey, ZBar(), ZBarBudget(60, 4_000_000, None))
+    sharp = f.sharpened_view(1.5)
+    assert sharp.grid_grey is grey and not np.array_equal(sharp.grey, grey)
+    assert sharp.clipped_view(200).grid_grey is None           # a clipped view samples its own grey
+    assert f.grid_grey is None
