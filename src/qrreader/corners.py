@@ -274,12 +274,16 @@ def locate(dark: np.ndarray, fp: FinderPatterns, t: Triplet) -> Quad:
         a = _border_search(dark, c_tr, p, mu, pol, min(span, 2.0), skip=skip)
         return p + a * mu
 
+    # a version 1 grid's registration does not move the fourth corner (rectify.sample_modules), so its
+    # guesses are kept half a module apart, not one (zxing-cpp qrcode-2/#1086 at 90 and 180 degrees)
+    apart = (0.5 if size < 25 else 1.0) * np.hypot(*mu)
+
     def others(first):
-        """The next guesses, each a module or more from the ones before: computed only when the first
+        """The next guesses, each `apart` or more from the ones before: computed only when the first
         quad does not decode (most codes read at once)."""
         out = []
         for q in ([searched(p_edges)] if use_edges else []) + [searched(p_par), p_par]:
-            if all(np.hypot(*(q - r)) > 1.0 * np.hypot(*mu) for r in [first] + out):
+            if all(np.hypot(*(q - r)) > apart for r in [first] + out):
                 out.append(q)
         return out
 

@@ -44,10 +44,12 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
     if likely and frame.sharpened and not crops_only:
         yield quad, "sharpened"       # blurred codes (bench/hardcases.py blur bins; docs/tuning.md)
     # the fourth corner can be misled by perspective or clutter beside the code: other guesses, the first
-    # one's grid too (zxing-cpp's qrcode-2/#1086.png; every one's spent budgets: docs/tuning.md)
+    # one's grid too, and every one's for version 1, whose grids are small (zxing-cpp's qrcode-2/#1086.png;
+    # every one's for larger codes spent budgets: docs/tuning.md)
     for k, br in enumerate(quad.other_fourths()):
         q = quad.with_fourth(br)
-        for how in ("crop",) if crops_only else ("crop", "grid", "binarized") if k == 0 else ("crop", "binarized"):
+        grid = k == 0 or q.size < 25
+        for how in ("crop",) if crops_only else ("crop", "grid", "binarized") if grid else ("crop", "binarized"):
             yield q, how
     aq = alignment_quad(frame.grey, quad, centres) if 25 <= quad.size <= 177 else None
     if aq is not None:

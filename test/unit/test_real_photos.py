@@ -57,8 +57,13 @@ def test_backends_give_identical_results_on_every_test_photo(numpy_reader, openc
         assert a == b, case["file"]
 
 
-def test_grid_at_the_other_fourth_corner(numpy_reader):
+@pytest.mark.parametrize("angle", list(ROTATIONS))
+def test_grid_at_the_other_fourth_corner(numpy_reader, angle):
     # zxing-cpp's qrcode-2/#1086.png: its first fourth corner falls outside the frame (the code is cut at the
-    # bottom); the other one reads only as a re-rendered grid (guesses.guesses)
-    codes = numpy_reader.decode(load_image(DATA / "zxing" / "cpp_qrcode-2_1086.png"))
-    assert [c.text for c in codes] == ["H15-03-34"]
+    # bottom); the other ones read only as a re-rendered grid (guesses.guesses). At 90 and 180 degrees only the
+    # parallelogram's, 7 px (0.6 module) from the border search's: a version 1 grid's registration does not move
+    # its fourth corner, so its guesses are kept half a module apart, each with its grid (corners.locate)
+    img = load_image(DATA / "zxing" / "cpp_qrcode-2_1086.png")
+    if ROTATIONS[angle] is not None:
+        img = cv2.rotate(img, ROTATIONS[angle])
+    assert [c.text for c in numpy_reader.decode(img)] == ["H15-03-34"]
