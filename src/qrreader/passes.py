@@ -155,7 +155,10 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     if clip is not None and options.bright_marks and first_scale == 1:
         # the frame with its bright marks clipped, then stretched (image.bright_marks); last: it reads rarely,
         # and its ZBar calls starved the sharpened pass of a curved code (hard cases combo/arc40_length4_006)
-        plan.append(Pass(1, window, options.C, "bright marks clipped", clip=clip))
+        # at the narrow pass's window: around the marks a dim code's own neighbourhood, not the lit frame's,
+        # sets its threshold (bright_spots/image015, bench/hardcases.py marks bins at 1920x1080)
+        plan.append(Pass(1, max(NARROW_WINDOW, check_odd(round(_NARROW_RATIO * window))), options.C,
+                         "bright marks clipped", clip=clip))
     return plan
 
 

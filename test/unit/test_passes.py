@@ -314,6 +314,13 @@ def test_a_frame_with_bright_marks_gets_them_clipped_last_whatever_was_read():
     assert plan_passes(PassOutcome(), [4.0], MID, 41, ReaderOptions.preset("balanced"), clip=90) == []
 
 
+def test_the_bright_marks_pass_thresholds_at_the_narrow_window():
+    # a dim code beside the marks wants its own neighbourhood's mean, not the lit frame's (bright_spots/image015)
+    for shape, window, want in (((3024, 4032), 253, 115), (HD, 91, 41), ((480, 640), 41, 41)):
+        plan = plan_passes(PassOutcome(), [9.0], shape, window, ReaderOptions(), clip=120)
+        assert [p.window for p in plan if p.reason == "bright marks clipped"] == [want]
+
+
 def test_the_narrow_window_is_41_px_up_to_1080p_and_grows_with_the_automatic_one_above():
     narrow = [p for p in plan_passes(PassOutcome(), [], (2160, 3840), 181, ReaderOptions())
               if p.reason == "narrow window (nothing read)"]

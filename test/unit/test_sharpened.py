@@ -45,10 +45,12 @@ def test_only_thorough_tries_the_sharpened_crop():
 
 def test_the_sharpened_pass_reads_a_blurred_code_that_no_other_pass_locates():
     # bench/hardcases.py blur sigma 1.7, seed 4, frame 1 at 1280x720 (docs/tuning.md, "sharpened frame"):
-    # its finders' light rings close up in every other pass's threshold
+    # its finders' light rings close up in every other pass's threshold at the automatic window (its lit clutter
+    # counts as bright marks, and that pass, at the narrow window, reads it too: without the sharpened pass)
     frame = hardcases.make_frame("blur", "sigma=1.7", 1, seed=4, size=(1280, 720))
     text = frame.codes[0].text
-    assert text not in [c.text for c in qrreader.Reader(backend="numpy", sharpened_frame=False).decode(frame.grey)]
+    plain = qrreader.Reader(backend="numpy", sharpened_frame=False, bright_marks=False)
+    assert text not in [c.text for c in plain.decode(frame.grey)]
     reader = qrreader.Reader(backend="numpy")
     assert [c.text for c in reader.decode(frame.grey)] == [text]
     assert [p.reason for p in reader.last_stats.passes if p.codes] == ["sharpened (nothing read)"]
