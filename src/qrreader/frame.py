@@ -49,7 +49,8 @@ class Frame:
         (rectify.best_dark), and the mask's overshoot misled them (blurred/image045, test_deblur.py)."""
         if self._sharp is None:
             self._sharp = unsharp(self.grey, sigma)
-        return dataclasses.replace(self, grey=self._sharp, grid_grey=self.grey, _sharp=None, _clipped=None)   # the view's own caches
+        # the view's own caches
+        return dataclasses.replace(self, grey=self._sharp, grid_grey=self.grey, _sharp=None, _clipped=None)
 
     def clipped_view(self, level: int) -> "Frame":
         """This frame with its grey levels above `level` set to it and stretched again (image.stretch_contrast: a

@@ -17,7 +17,7 @@ from .frame import Frame
 from .geometry import area, signed_area
 from .grouping import Triplet
 from .probes import timing_size, transition_rate
-from .rectify import PX_PER_MODULE, QUIET, homography, render, render_ppm
+from .rectify import GRIDS, PX_PER_MODULE, QUIET, homography, render, render_ppm
 from .result import QRCode
 
 UNCOUNTED = object()     # a triplet whose timing patterns were not counted yet
@@ -112,7 +112,7 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         frame.budget.spent = True       # no rendering either: the grid's registration takes up to ~20 ms
         return None
     try:
-        grey = frame.grid_grey if frame.grid_grey is not None and render_ppm(how) != PX_PER_MODULE else frame.grey
+        grey = frame.grid_grey if frame.grid_grey is not None and how in GRIDS else frame.grey
         crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=frame.budget.past_deadline,
                       deblur=frame.deblur)
     except cv2.error:

@@ -83,6 +83,12 @@ def first_pass(shape, options) -> Pass:
     return Pass(f, window, options.C, "first" if f == 1 else f"first, {f}x smaller", share=FIRST_SHARE)
 
 
+def narrow_window(window: int) -> int:
+    """The narrow passes' window for a frame of this automatic window: _NARROW_RATIO of it, at least
+    NARROW_WINDOW (41 px up to 1080p, 81 at 4K, 115 on 12 Mpx photos)."""
+    return max(NARROW_WINDOW, check_odd(round(_NARROW_RATIO * window)))
+
+
 def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: int, options,
                 first_scale: float = 1, read_inverted: bool = False, clip: Optional[int] = None) -> List[Pass]:
     """The passes after the first. read_modules: module sizes (px) of the codes the first pass read;
@@ -141,8 +147,8 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     if auto and options.narrow_when_empty and window > _NARROW_ABOVE * NARROW_WINDOW and first_scale == 1:
         # a large frame's window holds clutter that outweighs a faint code's few levels (bench/hardcases.py
         # contrast bins at 1920x1080; docs/tuning.md)
-        narrow = max(NARROW_WINDOW, check_odd(round(_NARROW_RATIO * window)))
-        plan.append(Pass(1, narrow, options.C // 2, "narrow window (nothing read)", if_nothing_read=True))
+        plan.append(Pass(1, narrow_window(window), options.C // 2, "narrow window (nothing read)",
+                         if_nothing_read=True))
     lod = light_on_dark(read_modules, read_inverted, outcome, shape, options, first_scale)
     if lod is not None:
         plan.append(lod)
@@ -157,8 +163,7 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         # and its ZBar calls starved the sharpened pass of a curved code (hard cases combo/arc40_length4_006)
         # at the narrow pass's window: around the marks a dim code's own neighbourhood, not the lit frame's,
         # sets its threshold (bright_spots/image015, bench/hardcases.py marks bins at 1920x1080)
-        plan.append(Pass(1, max(NARROW_WINDOW, check_odd(round(_NARROW_RATIO * window))), options.C,
-                         "bright marks clipped", clip=clip))
+        plan.append(Pass(1, narrow_window(window), options.C, "bright marks clipped", clip=clip))
     return plan
 
 

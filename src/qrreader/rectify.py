@@ -10,6 +10,7 @@ from .image import unsharp
 
 QUIET = 4          # modules of margin around the code in the crop
 PX_PER_MODULE = 4  # ZBar reads reliably from about 3 px per module up
+GRIDS = ("grid", "plaingrid", "bentgrid")   # render's module grids (the others are crops of the image)
 GRID_PPM = 2       # a re-rendered grid is a perfect picture: ZBar reads versions 1-40 at 2 px a module,
                    # in a quarter of the pixels and time (test_rectify.py::test_grid_renders_read_at_grid_ppm)
 
@@ -231,7 +232,7 @@ def draw_grid(dark: np.ndarray, size: int, ppm: int = GRID_PPM, quiet: int = QUI
 
 def render_ppm(how: str) -> int:
     """Pixels a module of a rendering (render's `how`): the grids GRID_PPM, the crops PX_PER_MODULE."""
-    return GRID_PPM if how in ("grid", "plaingrid", "bentgrid") else PX_PER_MODULE
+    return GRID_PPM if how in GRIDS else PX_PER_MODULE
 
 
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str, stop=None,
