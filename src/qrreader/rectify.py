@@ -63,6 +63,7 @@ def darker(vals: np.ndarray, inverted: bool = False) -> np.ndarray:
 
 _NEIGHBOURS = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], np.float32) / 4
 DEBLUR = 1.0        # blur_deconvolve's amount for the grids (docs/tuning.md: 0.5 and 2 read fewer)
+HOPELESS = 0.55     # sample_modules: below this share of right function-pattern modules a grid is no code's
 
 
 def blur_deconvolve(vals: np.ndarray, amount: float) -> np.ndarray:
@@ -97,8 +98,10 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
     (it is the one estimated, not measured: a shadowed code's was 2 modules off and read once moved),
     then the whole grid shifted by up to a quarter module and scaled by up to 1.5 % (corners a third of
     a module off put the samples on module edges: a lots-sheet code had 35 of 441 modules wrong from
-    corners 2.5 px off its labelled ones, and read once registered). stop: a callable asked before each
-    registration candidate; when it says True (the frame's deadline) the grid is abandoned: None.
+    corners 2.5 px off its labelled ones, and read once registered). A grid whose function patterns agree in
+    fewer than HOPELESS of their modules after the first round of candidates is no code's: None (no grid
+    that read was below 0.65 there, docs/tuning.md). stop: a callable asked before each registration
+    candidate; when it says True (the frame's deadline) the grid is abandoned: None.
     deblur: each grid's modules decided plain and deblurred, the better on the function patterns (best_dark)."""
     c = np.arange(size, dtype=np.float32) + 0.5
     mx, my = np.meshgrid(c, c)
@@ -118,9 +121,12 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
         return dark
     state = {"corners": np.asarray(corners, np.float64), "dark": dark, "score": score}
     stopped = []
+    most = len(fdark)          # every function-pattern module right: no candidate can score more
 
     def consider(cc):
-        if stopped or (stop is not None and stop()):
+        if stopped or state["score"] == most:
+            return
+        if stop is not None and stop():
             stopped.append(True)
             return
         d, sv = best_dark(grey, centres(cv2.getPerspectiveTransform(src, cc.astype(np.float32))), inverted,
@@ -150,12 +156,17 @@ def sample_modules(grey: np.ndarray, corners: np.ndarray, size: int, inverted: b
                         cc[2] = c0[2] + a * ex + b * ey
                         consider(cc)
 
+    def hopeless():
+        return state["score"] < HOPELESS * most
+
     if size < 25 or size > 101:
         shift_scale()
-        return None if stopped else state["dark"]
+        return None if stopped or hopeless() else state["dark"]
     # greedy in either order (each can mislead the other), the better of the two
     start = dict(state)
     fourth()
+    if hopeless():
+        return None
     shift_scale()
     first = dict(state)
     state.update(start)
