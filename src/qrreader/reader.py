@@ -130,7 +130,10 @@ class Reader:
             small = cv2.resize(grey, (round(grey.shape[1] / scale), round(grey.shape[0] / scale)),
                                interpolation=cv2.INTER_CUBIC)
         else:
-            small = cv2.resize(grey, (grey.shape[1] // scale, grey.shape[0] // scale), interpolation=cv2.INTER_AREA)
+            # the frame cut to whole blocks first: each pixel the mean of a scale x scale block, as the pass's
+            # coordinates (x scale) assume, and OpenCV's fast path (1205 rows: 0.95 -> 0.2 ms, docs/tuning.md)
+            h, w = grey.shape[0] // scale, grey.shape[1] // scale
+            small = cv2.resize(grey[:h * scale, :w * scale], (w, h), interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
         calls0, codes0 = frame.budget.used_calls, len(frame.found)
         frame.budget.start_pass(p.share, len(frame.found))
