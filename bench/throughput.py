@@ -15,7 +15,8 @@ header stamp (the node copies the image's stamp).
 
 With --photos DIR the frames are real photos (the first --photo-limit, fitted to --size as bench/front.py fits
 them: INTER_AREA, never up, so a 4:3 photo is 1440x1080), published in turn; their texts are not known, so
-the codes column counts the codes reported. --node-param KEY=VALUE passes _KEY:=VALUE to the node.
+the codes column counts the codes reported. --hold K: each photo for K frames in a row, moved by --drift px
+right (and 0.6 of it down) a frame, as a camera sees a scene for a while (the node's ~track). --node-param KEY=VALUE passes _KEY:=VALUE to the node.
 
 Reports per backend and encoding: frames published, answered (processed rate in Hz), dropped (published -
 answered, and the node's own counters from /diagnostics: received by its callback, processed, dropped
@@ -38,6 +39,7 @@ import threading
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from bench import datasets, rosproc
@@ -74,7 +76,7 @@ def to_image(grey, encoding):
     return Image(height=h, width=w, encoding=encoding, step=step, data=np.ascontiguousarray(data).tobytes())
 
 
-def photo_templates(folder, size, encoding, limit=0):
+def photo_templates(folder, size, encoding, limit=0, hold=1, drift=0.0):
     """Real photos of a folder fitted to size (datasets.fit: INTER_AREA, never up, either orientation) as
     [(Image, None)] (None: no texts to check) and the number of labelled codes in them. A folder with a
     manifest.csv gives its QR Code rows (category 'many' left out; --photo-limit round-robin over categories),
@@ -94,7 +96,10 @@ def photo_templates(folder, size, encoding, limit=0):
         except OSError as e:
             print(f"unreadable, skipped: {e}", file=sys.stderr)
             continue
-        out.append((to_image(grey, encoding), None))
+        for f in range(hold):
+            m = np.float32([[1, 0, drift * f], [0, 1, 0.6 * drift * f]])
+            moved = cv2.warpAffine(grey, m, grey.shape[::-1], borderMode=cv2.BORDER_REPLICATE) if f else grey
+            out.append((to_image(moved, encoding), None))
         labelled += n
     if not out:
         raise SystemExit(f"throughput: no readable photo in {folder}")
@@ -216,6 +221,9 @@ def main(argv=None) -> int:
                     "generated frames, e.g. ../shared/data/boofcv_qr_v3_dev")
     ap.add_argument("--photo-limit", type=int, default=60, help="at most N photos (0: all; default 60, ~5 MB each "
                     "as a 1080p bgr8 message)")
+    ap.add_argument("--hold", type=lambda v: max(1, int(v)), default=1,
+                    help="with --photos: each photo for N frames in a row (default 1)")
+    ap.add_argument("--drift", type=float, default=2.0, help="with --hold: px a held photo moves a frame (default 2)")
     ap.add_argument("--node-param", action="append", default=[], metavar="KEY=VALUE",
                     help="a private parameter of the node (_KEY:=VALUE), e.g. effort=balanced; repeatable")
     ap.add_argument("--encodings", default="bgr8", help="comma list of bgr8, rgb8, mono8")
@@ -240,7 +248,8 @@ def main(argv=None) -> int:
         if args.photos:
             templates = {}
             for e in args.encodings.split(","):
-                templates[e], labelled = photo_templates(args.photos, (w, h), e, args.photo_limit)
+                templates[e], labelled = photo_templates(args.photos, (w, h), e, args.photo_limit, args.hold,
+                                                         args.drift)
         else:
             templates = {e: make_templates(w, h, e) for e in args.encodings.split(",")}
         for backend in args.backends.split(","):
@@ -255,7 +264,8 @@ def main(argv=None) -> int:
                     rep.update(backend=backend, node_backend=rosproc.node_backend(log), encoding=enc,
                                size=args.size, node_alive=node.poll() is None)
                     if args.photos:
-                        rep.update(photos=len(tpl), labelled_codes_per_cycle=labelled)
+                        rep.update(photos=len(tpl) // args.hold, hold=args.hold, drift=args.drift,
+                                   labelled_codes_per_cycle=labelled)
                     out["runs"].append(rep)
                     print(summary(rep), file=sys.stderr, flush=True)
                     bad |= bool(rep["codes"]["wrong"] or rep["codes"]["false"] or not rep["node_alive"])

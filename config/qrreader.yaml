@@ -21,6 +21,10 @@ effort: "balanced"          # how much work a frame gets (qrreader.options.EFFOR
                             # calls and pixels), thorough (every pass)
 deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
                             # the frame is published with what it read (counted as cut short); 0 = none
+track: true                 # read the previous frame's codes first at their corners (one ZBar call each
+                            # while a code stays within its quiet zone; its corners then come from this
+                            # frame's finder patterns); the whole frame is still scanned for new codes
+                            # (qrreader.tracking)
 backend: "auto"             # auto (OpenCL when a device works, else NumPy), opencl, numpy
 device: ""                  # OpenCL device: gpu, cpu, P:D indices or part of the device name; empty:
                             # $QRREADER_OPENCL_DEVICE, else the first GPU, else the first device

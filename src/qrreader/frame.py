@@ -34,6 +34,7 @@ class Frame:
     budget: ZBarBudget
     stats: FrameStats = field(default_factory=FrameStats)
     found: list = field(default_factory=list)          # QRCode, in the order read
+    relocate: list = field(default_factory=list)       # tracked codes (of found) the first pass may relocate (tracking.py)
     candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
@@ -70,6 +71,7 @@ class PassState:
     scale: float
     centres: np.ndarray
     used: set = field(default_factory=set)
+    tracked: Optional[np.ndarray] = None   # per pattern: the index in Frame.relocate of the tracked code it is in, or -1
     _like: dict = field(default_factory=dict)
 
     def finder_like(self, k: int) -> bool:

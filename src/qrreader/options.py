@@ -71,6 +71,7 @@ class ReaderOptions:
     lost_finder_hypotheses: int = 120     # of those, at most this many hypotheses a pass (docs/tuning.md, "Lost finders")
     # --- time
     deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none
+    track: bool = False                   # a stream: the previous frame's codes read first at their corners (tracking.py)
     # --- ZBar budget (budget.py)
     zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
     zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls

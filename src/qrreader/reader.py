@@ -15,7 +15,7 @@ import numpy as np
 
 from .backends import open_backend
 from .budget import ZBarBudget
-from .corners import Quad
+from .corners import Quad, locate
 from .finders import FinderPatterns, find_patterns
 from .frame import Frame, PassState, covered
 from .geometry import inside
@@ -28,6 +28,7 @@ from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, firs
                      fitted_again)
 from .result import QRCode
 from .stats import FrameStats, PassStats
+from .tracking import read_tracked, relocate, tracks_of
 from .zbar import ZBar
 
 _TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
@@ -50,6 +51,8 @@ class Reader:
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_stats = FrameStats()
         self.last_candidates: list = []
+        self._tracks: list = []         # options.track: the last frame's codes (tracking.Track) and its shape
+        self._tracks_shape = None
 
     @property
     def backend_name(self) -> str:
@@ -88,6 +91,8 @@ class Reader:
                       bent=o.bent_grid, deblur=o.deblurred_grid)
         window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
+        if o.track and self._tracks and self._tracks_shape == grey.shape:
+            frame.stats.tracked = read_tracked(frame, self._tracks)
         outcome = self._run(frame, first, first=True)
         clip = bright_marks(grey) if o.bright_marks else None
         # twice the first pass's threshold and scan time per pixel: a later pass is not started when its own would
@@ -112,6 +117,8 @@ class Reader:
         b = frame.budget
         s.zbar_calls, s.zbar_px, s.exempt_calls, s.cut_short = b.used_calls, b.used_px, b.exempt_calls, b.cut_short
         self.last_stats, self.last_candidates = s, frame.candidates
+        if o.track:
+            self._tracks, self._tracks_shape = tracks_of(grey, frame.found), grey.shape
         return frame.found
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:
@@ -142,18 +149,27 @@ class Reader:
             fp = fp.take(np.nonzero(fp.pol == p.pol)[0])
         t1 = time.perf_counter()
         if frame.found and len(fp):
-            # patterns inside codes already read (an earlier pass) can only make the same codes again
+            # patterns inside codes already read (an earlier pass) can only make the same codes again; a tracked
+            # code's stay, to relocate it (tracking.py)
             c, m = np.stack([fp.x, fp.y], axis=1) * scale, fp.module * scale
             inside_ = np.zeros(len(fp), bool)
             for code in frame.found:
-                inside_ |= covered(code, c, m)
+                if not any(code is t for t in frame.relocate):
+                    inside_ |= covered(code, c, m)
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
+        if frame.relocate:
+            ps.tracked = np.full(len(fp), -1)
+            for k, code in enumerate(frame.relocate):
+                ps.tracked[covered(code, ps.centres, fp.module * scale)] = k
         # ps.used grows as codes are read: the triplets not tested yet skip the finders in them
         triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds,
                                  exclude=ps.used)
         t2 = time.perf_counter()
         self._read_triplets(frame, ps, triplets)
+        for code in frame.relocate:
+            ps.cover(code)          # relocated or not, no pass is planned for its patterns
+        frame.relocate.clear()
         if not frame.budget.spent and self.options.lost_finders:
             complete_pairs(frame, ps, self.options.lost_finder_hypotheses)
         t3 = time.perf_counter()
@@ -232,6 +248,9 @@ class Reader:
                 break   # a scene that yields codes (a sheet of them) earns more tries
             if {t.tl, t.tr, t.bl} & ps.used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped)
+            if ps.tracked is not None and ps.tracked[[t.tl, t.tr, t.bl]].max() >= 0:
+                self._relocate(frame, ps, t)
+                continue   # a finder inside a tracked code: no code of its own to read
             if ranking and k < _TIMING_RANK and k not in sizes:
                 sizes[k] = timing_count(frame.grey, ps.fp, t, ps.scale)
                 if sizes[k] is None:
@@ -246,6 +265,17 @@ class Reader:
             if any(c.data == code.data and inside(c.corners, code.center) for c in found):
                 continue
             found.append(code)
+            ps.cover(code)
+
+    @staticmethod
+    def _relocate(frame: Frame, ps: PassState, t) -> None:
+        """A triplet inside one tracked code gives it this frame's located corners (tracking.relocate)."""
+        k = {int(ps.tracked[i]) for i in (t.tl, t.tr, t.bl)}
+        if len(k) != 1 or min(k) < 0:
+            return
+        code = frame.relocate[k.pop()]
+        quad = locate(ps.dark, ps.fp, t)
+        if relocate(code, quad.scaled(ps.scale) if ps.scale != 1 else quad):
             ps.cover(code)
 
 

@@ -39,6 +39,7 @@ class FrameStats:
     zbar_px: int = 0
     exempt_calls: int = 0                               # ZBar calls past the budget (timing-counted)
     codes: int = 0
+    tracked: int = 0                                    # codes read again at the previous frame's corners (track)
     budget_spent: bool = False                          # a pass stopped because its ZBar budget ran out
     cut_short: bool = False                             # the deadline stopped a pass or ZBar call
     rejected: Counter = field(default_factory=Counter)  # reason -> candidates rejected for it
@@ -48,5 +49,6 @@ class FrameStats:
         ps = ", ".join(f"{p.reason}(x{p.scale:g}, w{p.window}, C{p.C}: {p.codes} codes, {p.ms:.1f} ms)"
                        for p in self.passes)
         cut = "; cut short by the deadline" if self.cut_short else ""
+        tracked = f" ({self.tracked} tracked)" if self.tracked else ""
         return (f"{len(self.passes)} passes [{ps}]; ZBar {self.zbar_calls} calls, {self.zbar_px / 1e6:.2f} Mpx; "
-                f"{self.codes} codes in {self.total_ms:.1f} ms{cut}")
+                f"{self.codes} codes{tracked} in {self.total_ms:.1f} ms{cut}")

@@ -50,6 +50,9 @@ TABLE = [
     P("deadline_ms", 100.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
       "long, and the frame is published with what it read (counted as cut short); 0 = none",
       rc=1, lo=0.0, hi=10000.0, reader=True, unset=0.0, omit_unset=True),
+    P("track", True, "detector", "-", "read the previous frame's codes first at their corners (one ZBar call "
+      "each while a code stays within its quiet zone; its corners then come from this frame's finder "
+      "patterns); the whole frame is still scanned for new codes (qrreader.tracking)", rc=1, reader=True),
     P("backend", "auto", "detector", "-", "`auto` (OpenCL when a device works, else NumPy), `opencl`, `numpy`",
       rc=1, reader=True, choices=(("auto", "OpenCL when a device works, else NumPy"),
                                   ("opencl", "OpenCL only (refused when unavailable)"), ("numpy", "NumPy (CPU)"))),

@@ -1,0 +1,106 @@
+"""Tracking (ReaderOptions.track, for a stream): the previous frame's codes read again first, at their corners.
+
+A camera at 30 Hz sees a code in about the same place for many frames. Its crop at the last corners reads in
+one ZBar call, wherever in the crop's quiet zone (4 modules) the code has moved, since ZBar finds the code in
+the crop itself. The first pass still scans the whole frame (new codes are found as without tracking): a
+triplet of finder patterns inside a tracked code gives it this frame's located corners (relocate), without
+ZBar; the other triplets touching it are not read, and the passes that codes not read or finder patterns
+left over would ask for are not planned. Each code keeps a thumbnail of its crop: where this frame's no longer
+looks like it (a new scene, the camera turned away), no ZBar call is made.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import List
+
+import cv2
+import numpy as np
+
+from .corners import Quad
+from .frame import Frame
+from .geometry import diagonal_intersection, inside, signed_area
+from .guesses import read_quad, to_result
+from .rectify import rectify
+from .result import QRCode
+
+MAX_TRACKED = 64       # codes of the previous frame tried at most (a sheet of 60 is the densest scene seen)
+THUMB = 8              # thumbnail side, px: 8 x 8 means of the crop (quiet zone included)
+MIN_LIKENESS = 0.5     # normalised correlation of the thumbnails below which a code is not tried (test_tracking.py)
+
+
+@dataclass
+class Track:
+    """A code read in the previous frame: where, and what its crop looked like."""
+    code: QRCode
+    quad: Quad           # its corners clockwise in the image (a mirrored code's reversed), as located
+    thumb: np.ndarray    # THUMB x THUMB float32
+
+
+def thumbnail(grey: np.ndarray, quad: Quad) -> np.ndarray:
+    """The quad's crop (1 px a module, quiet zone included) shrunk to THUMB x THUMB means."""
+    crop = rectify(grey, quad.corners, quad.size, ppm=1)
+    return cv2.resize(crop, (THUMB, THUMB), interpolation=cv2.INTER_AREA).astype(np.float32)
+
+
+def likeness(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised correlation of two thumbnails (-1..1; 0 when either is flat)."""
+    a, b = a - a.mean(), b - b.mean()
+    den = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum()) / den if den > 1e-6 else 0.0
+
+
+def tracks_of(grey: np.ndarray, codes: List[QRCode]) -> List[Track]:
+    """The tracks of a frame's codes (those of a known size), at most MAX_TRACKED."""
+    out = []
+    for code in codes[:MAX_TRACKED]:
+        if code.size < 21 or not np.all(np.isfinite(code.corners)):
+            continue
+        corners = code.corners[[0, 3, 2, 1]] if signed_area(code.corners) < 0 else code.corners
+        quad = Quad(np.array(corners, np.float64), code.size, code.module_size, int(code.inverted), (), [])
+        try:
+            out.append(Track(code, quad, thumbnail(grey, quad)))
+        except cv2.error:
+            continue
+    return out
+
+
+def read_tracked(frame: Frame, tracks: List[Track]) -> int:
+    """Reads each track's crop on this frame where its thumbnail still looks alike; adds the codes read to
+    frame.found and frame.relocate (their corners the last frame's, or ZBar's where the code moved by more
+    than two modules: guesses.code_order) and returns how many."""
+    n = 0
+    for t in tracks:
+        if frame.budget.past_deadline():
+            break
+        try:
+            alike = likeness(thumbnail(frame.grey, t.quad), t.thumb) >= MIN_LIKENESS
+        except cv2.error:
+            continue
+        if not alike:
+            frame.stats.rejected["tracked: the scene changed"] += 1
+            continue
+        res = read_quad(frame, t.quad, "crop", exempt=True)
+        if res is None:
+            frame.stats.rejected["tracked: not read again"] += 1
+            continue
+        code = to_result(t.quad, res)
+        if any(c.data == code.data and inside(c.corners, code.center) for c in frame.found):
+            continue
+        frame.found.append(code)
+        frame.relocate.append(code)
+        n += 1
+    return n
+
+
+def relocate(code: QRCode, quad: Quad) -> bool:
+    """A tracked code's corners from a quad located this frame by finder patterns inside it, in the code's
+    order (each of its corners the nearest of the quad's, all within two modules); False when they do not
+    match so (the code keeps its corners)."""
+    d = np.linalg.norm(code.corners[:, None, :] - quad.corners[None, :, :], axis=2)
+    idx = np.argmin(d, axis=1)
+    if len(set(idx.tolist())) < 4 or d[np.arange(4), idx].max() > 2 * code.module_size:
+        return False
+    code.corners = quad.corners[idx].astype(np.float64)
+    code.center = diagonal_intersection(code.corners)
+    code.module_size = float(quad.module)
+    return True
