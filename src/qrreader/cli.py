@@ -97,6 +97,9 @@ def main(argv=None) -> int:
                     help="fast | balanced | thorough (default: a folder of photos wants every code)")
     ap.add_argument("--deadline-ms", type=float, default=None,
                     help="per image: no new pass or ZBar call after this many ms (default: the effort's)")
+    ap.add_argument("--track", action="store_true",
+                    help="videos: each frame reads the previous frame's codes first at their corners "
+                         "(qrreader.tracking); forgotten at each new file")
     ap.add_argument("--json", action="store_true", help="one JSON line per image (per frame for videos)")
     ap.add_argument("-j", "--jobs", type=int, default=_cores(),
                     help="worker processes for several files, each with its own Reader; output in the same order "
@@ -130,6 +133,8 @@ def main(argv=None) -> int:
     reader_kwargs = dict(effort=args.effort, backend=args.backend, device=args.device, window=args.window, C=args.C)
     if args.deadline_ms is not None:
         reader_kwargs["deadline_ms"] = args.deadline_ms
+    if args.track:
+        reader_kwargs["track"] = True
     try:
         reader = Reader(**reader_kwargs)  # also checks the options before any worker starts
     except (QRReaderError, ValueError) as exc:
@@ -200,6 +205,7 @@ def _read_file(path, reader=None, emit=None, pose=None):
     if isinstance(reader, _SetUpError):
         return [], reader
     done = []
+    reader.forget()            # --track: a new file is a new stream
     try:
         for index, img in frames(path):
             t = time.perf_counter()

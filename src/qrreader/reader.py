@@ -69,6 +69,11 @@ class Reader:
     def _nearest_thirds(self, points, pred, a, b, reach):
         return self._backend.nearest_thirds(points, pred, a, b, reach)
 
+    def forget(self) -> None:
+        """Forget the last frame's codes (options.track): the next frame is read as the first of a stream."""
+        with self._lock:
+            self._tracks, self._tracks_shape = [], None
+
     def detect(self, image) -> List[Quad]:
         """Every located code candidate that decode() tries (decoded or not), in the order tried: for
         evaluating the detector alone. After decode(), the same list is in `last_candidates`."""

@@ -67,6 +67,15 @@ def test_video_frames_are_numbered(files):
     assert [bool(r["codes"]) for r in recs] == [False, False, True, True, False]
 
 
+def test_track_reads_a_video_as_without_it(files):
+    """--track: the same frames read the same codes (frame 3 by its tracked crop, not visible in the output)."""
+    plain = run("--json", "--backend", "numpy", files / "clip.avi")
+    tracked = run("--json", "--track", "--backend", "numpy", files / "clip.avi", files / "clip.avi")
+    assert plain.returncode == tracked.returncode == 0, tracked.stderr
+    texts = [[c["text"] for c in json.loads(line)["codes"]] for line in plain.stdout.splitlines()]
+    assert [[c["text"] for c in json.loads(line)["codes"]] for line in tracked.stdout.splitlines()] == texts * 2
+
+
 def test_human_readable_output_and_opencl_backend():
     p = run("--backend", "opencl", DATA / "zxing" / "multi-qrcode-1_1.png")
     assert p.returncode == 0, p.stderr

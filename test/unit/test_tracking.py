@@ -67,3 +67,14 @@ def test_likeness_of_thumbnails():
     assert tracking.likeness(tracking.thumbnail(flat, t.quad), t.thumb) == 0.0
     noise = np.random.default_rng(4).integers(0, 256, img.shape).astype(np.uint8)
     assert tracking.likeness(tracking.thumbnail(noise, t.quad), t.thumb) < tracking.MIN_LIKENESS
+
+
+def test_forget_starts_a_new_stream():
+    """Reader.forget() (the CLI calls it at each new file): the next frame tracks nothing."""
+    r = qrreader.Reader(backend="numpy", track=True)
+    img = frame("forgotten", CORNERS)
+    r.decode(img)
+    r.decode(img)
+    assert r.last_stats.tracked == 1
+    r.forget()
+    assert [c.text for c in r.decode(img)] == ["forgotten"] and r.last_stats.tracked == 0
