@@ -14,6 +14,9 @@ generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
 # Runtime reconfiguration of the node (qrreader.cfg.QRReaderConfig); after catkin_python_setup().
 generate_dynamic_reconfigure_options(cfg/QRReader.cfg)
+# QRReader.cfg takes its parameters from params.py (runpy): a change there regenerates the config as well
+add_custom_command(OUTPUT ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_INCLUDE_DESTINATION}/QRReaderConfig.h APPEND
+                   DEPENDS ${PROJECT_SOURCE_DIR}/src/qrreader/ros/params.py)
 
 catkin_package(CATKIN_DEPENDS dynamic_reconfigure geometry_msgs message_runtime std_msgs)
 
