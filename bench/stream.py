@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+import qrreader
 from bench import datasets
 from bench.peers import parse_params
 
@@ -46,8 +47,6 @@ def main(argv=None) -> int:
     ap.add_argument("--drift", type=float, default=3.0, help="px a held photo moves a frame (default 3)")
     ap.add_argument("--step", type=int, default=1, help="every N-th photo (default 1: all)")
     args = ap.parse_args(argv)
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-    import qrreader
 
     kw = parse_params(args.reader.split(",")) if args.reader else {}
     ds = datasets.read_manifest(args.folder.name, args.folder)
