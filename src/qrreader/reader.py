@@ -15,7 +15,7 @@ import numpy as np
 
 from .backends import open_backend
 from .budget import ZBarBudget
-from .corners import Quad, locate
+from .corners import Quad
 from .finders import FinderPatterns, find_patterns
 from .frame import Frame, PassState, covered
 from .geometry import inside
@@ -28,7 +28,7 @@ from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, firs
                      fitted_again)
 from .result import QRCode
 from .stats import FrameStats, PassStats
-from .tracking import read_tracked, relocate, tracks_of
+from .tracking import mark_patterns, read_tracked, relocate_by, tracks_of
 from .zbar import ZBar
 
 _TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
@@ -143,7 +143,7 @@ class Reader:
                                interpolation=cv2.INTER_CUBIC)
         else:
             # the frame cut to whole blocks first: each pixel the mean of a scale x scale block, as the pass's
-            # coordinates (x scale) assume, and OpenCV's fast path (1205 rows: 0.95 -> 0.2 ms, docs/tuning.md)
+            # coordinates (x scale) assume, and OpenCV's fast path (1205 rows: 0.95 -> 0.04 ms, docs/tuning.md)
             h, w = grey.shape[0] // scale, grey.shape[1] // scale
             small = cv2.resize(grey[:h * scale, :w * scale], (w, h), interpolation=cv2.INTER_AREA)
         t0 = time.perf_counter()
@@ -164,9 +164,7 @@ class Reader:
             fp = fp.take(np.nonzero(~inside_)[0])
         ps = PassState(small, dark, fp, scale, np.stack([fp.x, fp.y], axis=1) * scale)
         if frame.relocate:
-            ps.tracked = np.full(len(fp), -1)
-            for k, code in enumerate(frame.relocate):
-                ps.tracked[covered(code, ps.centres, fp.module * scale)] = k
+            mark_patterns(frame, ps)
         # ps.used grows as codes are read: the triplets not tested yet skip the finders in them
         triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds,
                                  exclude=ps.used)
@@ -254,7 +252,7 @@ class Reader:
             if {t.tl, t.tr, t.bl} & ps.used:
                 continue   # a finder inside a code read (this pass; earlier passes' were dropped)
             if ps.tracked is not None and ps.tracked[[t.tl, t.tr, t.bl]].max() >= 0:
-                self._relocate(frame, ps, t)
+                relocate_by(frame, ps, t)
                 continue   # a finder inside a tracked code: no code of its own to read
             if ranking and k < _TIMING_RANK and k not in sizes:
                 sizes[k] = timing_count(frame.grey, ps.fp, t, ps.scale)
@@ -270,17 +268,6 @@ class Reader:
             if any(c.data == code.data and inside(c.corners, code.center) for c in found):
                 continue
             found.append(code)
-            ps.cover(code)
-
-    @staticmethod
-    def _relocate(frame: Frame, ps: PassState, t) -> None:
-        """A triplet inside one tracked code gives it this frame's located corners (tracking.relocate)."""
-        k = {int(ps.tracked[i]) for i in (t.tl, t.tr, t.bl)}
-        if len(k) != 1 or min(k) < 0:
-            return
-        code = frame.relocate[k.pop()]
-        quad = locate(ps.dark, ps.fp, t)
-        if relocate(code, quad.scaled(ps.scale) if ps.scale != 1 else quad):
             ps.cover(code)
 
 

@@ -16,8 +16,8 @@ from typing import List
 import cv2
 import numpy as np
 
-from .corners import Quad
-from .frame import Frame
+from .corners import Quad, locate
+from .frame import Frame, PassState, covered
 from .geometry import diagonal_intersection, inside, signed_area
 from .guesses import read_quad, to_result
 from .rectify import rectify
@@ -31,7 +31,6 @@ MIN_LIKENESS = 0.5     # normalised correlation of the thumbnails below which a 
 @dataclass
 class Track:
     """A code read in the previous frame: where, and what its crop looked like."""
-    code: QRCode
     quad: Quad           # its corners clockwise in the image (a mirrored code's reversed), as located
     thumb: np.ndarray    # THUMB x THUMB float32
 
@@ -58,7 +57,7 @@ def tracks_of(grey: np.ndarray, codes: List[QRCode]) -> List[Track]:
         corners = code.corners[[0, 3, 2, 1]] if signed_area(code.corners) < 0 else code.corners
         quad = Quad(np.array(corners, np.float64), code.size, code.module_size, int(code.inverted), (), [])
         try:
-            out.append(Track(code, quad, thumbnail(grey, quad)))
+            out.append(Track(quad, thumbnail(grey, quad)))
         except cv2.error:
             continue
     return out
@@ -90,6 +89,25 @@ def read_tracked(frame: Frame, tracks: List[Track]) -> int:
         frame.relocate.append(code)
         n += 1
     return n
+
+
+def mark_patterns(frame: Frame, ps: PassState) -> None:
+    """ps.tracked: for each of the pass's finder patterns, the index in frame.relocate of the tracked code it
+    is in, or -1."""
+    ps.tracked = np.full(len(ps.fp), -1)
+    for k, code in enumerate(frame.relocate):
+        ps.tracked[covered(code, ps.centres, ps.fp.module * ps.scale)] = k
+
+
+def relocate_by(frame: Frame, ps: PassState, t) -> None:
+    """A triplet whose three patterns are inside one tracked code gives it this frame's located corners."""
+    k = {int(ps.tracked[i]) for i in (t.tl, t.tr, t.bl)}
+    if len(k) != 1 or min(k) < 0:
+        return
+    code = frame.relocate[k.pop()]
+    quad = locate(ps.dark, ps.fp, t)
+    if relocate(code, quad.scaled(ps.scale) if ps.scale != 1 else quad):
+        ps.cover(code)
 
 
 def relocate(code: QRCode, quad: Quad) -> bool:
