@@ -17,8 +17,8 @@ workers: 1                  # frames read at once, each by a Reader of its own o
                             # at up to twice the CPU; results may then be published out of stamp order;
                             # start-up only
 effort: "balanced"          # how much work a frame gets (qrreader.options.EFFORTS): fast (the first pass
-                            # alone, a small ZBar budget), balanced (no lost-finder search, half the ZBar
-                            # calls and pixels), thorough (every pass)
+                            # and a window fitted to finder-like left-overs, a small ZBar budget), balanced
+                            # (no lost-finder search, half the ZBar calls and pixels), thorough (every pass)
 deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
                             # the frame is published with what it read (counted as cut short); 0 = none
 track: true                 # read the previous frame's codes first at their corners (one ZBar call each

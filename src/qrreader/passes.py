@@ -101,11 +101,15 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     spots = list(outcome.spots)
     like = any(s.finder_like for s in spots)
     left = outcome.left if options.extra_passes else 0
+    fit_left = outcome.left if options.extra_passes or options.fitted_window else 0
     if read_modules and not like:
-        left = 0        # a frame that read codes, and nothing left over looks like a finder: texture
+        left = fit_left = 0   # a frame that read codes, and nothing left over looks like a finder: texture
     plan = []
-    if left and outcome.want is not None and auto and like:
-        # left-overs whose module wants another window (a code's other finders lost to this one)
+    full = full_size(read_modules, outcome, shape, window, options, first_scale)
+    if fit_left and outcome.want is not None and auto and like and not (
+            full is not None and 0.6 * full.window <= outcome.want <= 1.6 * full.window):
+        # left-overs whose module wants another window (a code's other finders lost to this one); not when
+        # the full-size pass after a scaled-down first one has about that window (bench.ab's 4K frame of 5 codes)
         f = 1 if outcome.want <= MAX_WINDOW else int(np.ceil(outcome.want / (0.8 * MAX_WINDOW)))
         plan.append(Pass(f, check_odd(outcome.want // f), options.C, "window fitted to left-overs"))
     if read_modules and small and auto and not plan and options.extra_passes:
@@ -127,7 +131,6 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
         roi = regions([s for s in spots if s.finder_like] or spots, h, w,
                       _ROI_MODULES if like else _ROI_MODULES_UNLIKE)
         plan = [Pass(p.scale, p.window, p.C, p.reason, region=roi if p.scale == 1 else None) for p in plan]
-    full = full_size(read_modules, outcome, shape, window, options, first_scale)
     if full is not None:
         plan.insert(0, full)     # before any other: it is the full-size first pass the others assume
     tiny = [s for s in spots if s.finder_like and s.module <= TINY_MODULE]

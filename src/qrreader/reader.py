@@ -191,7 +191,7 @@ class Reader:
         left = ps.left_over()
         if not left or len(left) > MAX_LEFT_OVER:
             return PassOutcome()   # nothing left over, or a texture's worth: no more passes
-        asks = self.options.extra_passes or (first and scale != 1)     # extra passes and full_size ask
+        asks = self.options.extra_passes or self.options.fitted_window or (first and scale != 1)   # the passes that ask
         like = ps.finder_like if asks else (lambda i: False)
         spots = [Spot(float(fp.x[i]) * scale, float(fp.y[i]) * scale, float(fp.module[i]) * scale, like(i),
                       int(fp.pol[i]))

@@ -104,7 +104,8 @@ def test_a_given_window_turns_the_fitted_and_size_passes_off():
 
 def test_options_switch_rules_off():
     out = PassOutcome(1, 121, (LIKE,), 121)
-    assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False, sharpened_frame=False)) == []
+    assert plan_passes(out, [], MID, 41, ReaderOptions(extra_passes=False, fitted_window=False,
+                                                       sharpened_frame=False)) == []
     assert plan_passes(PassOutcome(), [], HD, 89, ReaderOptions(downscale_when_empty=False, faint_when_empty=False,
                                                                 light_on_dark=False, narrow_when_empty=False,
                                                                 sharpened_frame=False)) == []
@@ -327,3 +328,21 @@ def test_the_narrow_window_is_41_px_up_to_1080p_and_grows_with_the_automatic_one
     assert narrow[0].window == 81
     narrow = [p for p in plan_passes(PassOutcome(), [], HD, 91, ReaderOptions()) if p.reason.startswith("narrow")]
     assert narrow[0].window == 41
+
+
+def test_fast_keeps_the_fitted_window_of_finder_like_left_overs_and_no_other_extra_pass():
+    # fast at VGA read 303 -> 343 of the dev half's 680 codes with it (nominal/image033: a 15 px window)
+    fast = ReaderOptions.preset("fast")
+    plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [], VGA, 41, fast)
+    assert reasons(plan) == ["window fitted to left-overs"]
+    assert plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], VGA, 41, fast) == []
+    assert plan_passes(PassOutcome(1, 121, (LIKE,), 121), [], VGA, 41, fast.replace(fitted_window=False)) == []
+
+
+def test_no_fitted_window_near_the_window_of_the_full_size_pass_after_a_scaled_down_first_one():
+    # bench.ab's 4K frame of 5 codes (fast): the full-size pass at 61 px, then 55 px again, took 30 -> 63 ms
+    fast = ReaderOptions.preset("fast")
+    plan = reasons(plan_passes(PassOutcome(1, 55, (LIKE,), 55), [], HD, 61, fast, first_scale=2))
+    assert plan[0] == "full size (nothing read scaled down)" and "window fitted to left-overs" not in plan
+    plan = reasons(plan_passes(PassOutcome(1, 15, (LIKE,), 15), [], HD, 61, fast, first_scale=2))
+    assert plan[:2] == ["full size (nothing read scaled down)", "window fitted to left-overs"]

@@ -66,3 +66,32 @@ def test_photos_read_since_the_detector_changes(numpy_reader):
         got[f] = s.found
         assert s.fp == 0, f
     assert sum(got.values()) >= sum(RECENT.values()) - 1, got
+
+
+# fast at 640x480 since its pass at the window that finder-like left-overs want (passes.plan_passes,
+# fitted_window; docs/tuning.md): 0 codes each before, 15 in all.
+FAST_VGA = {"detection/brightness/image007.jpg": 3, "detection/brightness/image023.jpg": 3,
+            "detection/close/image021.jpg": 1, "detection/close/image037.jpg": 1,
+            "detection/nominal/image033.jpg": 1, "detection/nominal/image037.jpg": 1,
+            "detection/bright_spots/image025.jpg": 3, "detection/damaged/image033.jpg": 1,
+            "detection/close/image039.jpg": 1}
+
+
+@pytest.mark.skipif(not (DATA / "manifest.csv").exists(), reason=f"{DATA} not found")
+def test_fast_reads_at_vga_the_codes_of_its_fitted_window_pass():
+    import csv
+
+    from bench.datasets import fit
+    from qrreader import Reader
+    from qrreader.cli import load_image
+    rows = {r["file"]: r for r in csv.DictReader(open(DATA / "manifest.csv"))}
+    reader = Reader(effort="fast", backend="numpy")
+    got = {}
+    for f in FAST_VGA:
+        image, sx, sy = fit(load_image(DATA / f), (640, 480))
+        labels = [np.array(c, float) * (sx, sy) for c in json.loads(rows[f]["corners"])]
+        codes = reader.decode(image)
+        s = score_image(Truth(len(labels), [], labels), [Report(c.text, c.data, c.corners) for c in codes])
+        got[f] = s.found
+        assert s.fp == 0, f
+    assert sum(got.values()) >= sum(FAST_VGA.values()) - 1, got

@@ -43,9 +43,9 @@ TABLE = [
       "2 keeps up with a camera whose frames take longer than its period now and then, at up to twice the CPU; "
       "results may then be published out of stamp order; start-up only", lo=1, hi=8),
     P("effort", "balanced", "detector", "-", "how much work a frame gets (qrreader.options.EFFORTS): `fast` "
-      "(the first pass alone, a small ZBar budget), `balanced` (no lost-finder search, half the ZBar calls and pixels), "
+      "(the first pass and a window fitted to finder-like left-overs, a small ZBar budget), `balanced` (no lost-finder search, half the ZBar calls and pixels), "
       "`thorough` (every pass)",
-      rc=1, reader=True, choices=(("fast", "the first pass alone"), ("balanced", "no lost-finder search"),
+      rc=1, reader=True, choices=(("fast", "the first pass and a fitted window"), ("balanced", "no lost-finder search"),
                                   ("thorough", "every pass"))),
     P("deadline_ms", 100.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
       "long, and the frame is published with what it read (counted as cut short); 0 = none",
