@@ -156,7 +156,9 @@ def code_order(quad: Quad, points: np.ndarray):
         if len(set(idx.tolist())) == 4 and d[np.arange(4), idx].max() <= 2 * PX_PER_MODULE:
             corners = quad.corners[[idx[0], idx[3], idx[2], idx[1]]]
         else:
+            # OpenCV's inverse, not NumPy's: OpenBLAS solves even a 3x3 on its threads, which then spin for
+            # ~0.1 s on the other core (the node's CPU 104 -> 72 %, docs/tuning.md)
             h = homography(quad.corners, quad.size)
-            back = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), np.linalg.inv(h))
+            back = cv2.perspectiveTransform(points.reshape(-1, 1, 2).astype(np.float64), cv2.invert(h)[1])
             corners = back.reshape(4, 2)[[0, 3, 2, 1]]
     return corners, bool(signed_area(corners) < 0)

@@ -44,3 +44,20 @@ def test_the_ring_gives_the_outer_corners(m, angle):
 def test_a_ring_merged_with_dark_that_leaves_the_window_is_refused():
     dark, _, u, v = _finder(8, 0.3, touch=True)
     assert ring_corners(dark, np.array([200.0, 200.0]), 8, u, v, 0) is None
+
+
+def test_zbar_corners_far_from_the_quad_map_back_without_numpy_linalg(monkeypatch):
+    # OpenBLAS solved even this 3x3 on its threads, which then spun ~0.1 s on the other core (docs/tuning.md)
+    from qrreader.corners import Quad
+    from qrreader.guesses import code_order
+    from qrreader.rectify import homography
+
+    def refuse(*a, **k):
+        raise AssertionError("numpy.linalg called")
+    monkeypatch.setattr(np.linalg, "inv", refuse)
+    quad = Quad(np.array([[100, 100], [200, 110], [190, 210], [95, 200]], np.float64), 21, 4.8, 0, (0, 1, 2))
+    truth = np.array([[120, 120], [220, 130], [210, 230], [115, 220]], np.float64)   # TL, TR, BR, BL
+    h = homography(quad.corners, quad.size)
+    zbar = cv2.perspectiveTransform(truth[[0, 3, 2, 1]].reshape(-1, 1, 2), h).reshape(4, 2)   # TL, BL, BR, TR
+    corners, mirrored = code_order(quad, zbar)
+    assert np.abs(corners - truth).max() < 1e-6 and not mirrored
