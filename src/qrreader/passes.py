@@ -101,7 +101,7 @@ def plan_passes(outcome: PassOutcome, read_modules: List[float], shape, window: 
     spots = list(outcome.spots)
     like = any(s.finder_like for s in spots)
     left = outcome.left if options.extra_passes else 0
-    fit_left = outcome.left if options.extra_passes or options.fitted_window else 0
+    fit_left = outcome.left if options.fitted_window else 0     # its own switch: fast has it without the others
     if read_modules and not like:
         left = fit_left = 0   # a frame that read codes, and nothing left over looks like a finder: texture
     plan = []

@@ -337,6 +337,9 @@ def test_fast_keeps_the_fitted_window_of_finder_like_left_overs_and_no_other_ext
     assert reasons(plan) == ["window fitted to left-overs"]
     assert plan_passes(PassOutcome(1, 121, (UNLIKE,), 121), [], VGA, 41, fast) == []
     assert plan_passes(PassOutcome(1, 121, (LIKE,), 121), [], VGA, 41, fast.replace(fitted_window=False)) == []
+    # and its own switch at every level
+    plan = plan_passes(PassOutcome(1, 121, (LIKE,), 121), [], MID, 41, ReaderOptions(fitted_window=False))
+    assert reasons(plan) == ["half offset (faint codes)", "sharpened (nothing read)"]
 
 
 def test_no_fitted_window_near_the_window_of_the_full_size_pass_after_a_scaled_down_first_one():
