@@ -32,6 +32,7 @@
   <!-- the core library. Keys from ros/rosdistro (rosdep/rosdistro-python.yaml), except python3-pyopencl
        and pocl-opencl-icd: rosdep/qrreader.yaml (README, "rosdep"). Debian's python3-pyzbar brings libzbar0. -->
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-pyzbar</exec_depend>
   <exec_depend>python3-pyopencl</exec_depend>

@@ -48,6 +48,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", type=Path, required=True, help="checkout of the other tree (a git worktree)")
     ap.add_argument("--backend", default="opencl")
+    ap.add_argument("--old-backend", help="the other tree's backend, when it differs (a tree before a backend existed)")
     ap.add_argument("--sizes", default="1920x1080,3840x2160")
     ap.add_argument("--codes", default="0,1,5")
     ap.add_argument("--repeat", type=int, default=9)
@@ -59,7 +60,7 @@ def main(argv=None) -> int:
     import qrreader
     old = load_old(args.old)
     kw = dict(backend=args.backend, **parse_params([p for p in args.reader.split(",") if p.strip()]))
-    readers = {"new": qrreader.Reader(**kw), "old": old.Reader(**kw)}
+    readers = {"new": qrreader.Reader(**kw), "old": old.Reader(**dict(kw, backend=args.old_backend or args.backend))}
     if args.photos:
         return photos(args, readers)
     frames = []

@@ -1,6 +1,9 @@
 # rosdep keys of package.xml that ros/rosdistro defines, copied verbatim from rosdep/python.yaml
 # (https://github.com/ros/rosdistro, commit 8468e88ccd523427f9131e39d2af0938f1c298b2, 2026-08-22)
 # so that test/ros/test_rosdep.py can check package.xml offline. Only the entries package.xml uses.
+python3-numba:
+  debian: [python3-numba]
+  ubuntu: [python3-numba]
 python3-numpy:
   alpine: [py3-numpy]
   arch: [python-numpy]

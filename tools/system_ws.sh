@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # The ROS way, without the .venv: Debian's packages only (tools/debian-packages.txt plus python3-pyopencl,
-# python3-pyzbar and pocl-opencl-icd), Debian's /usr/bin/python3, a catkin workspace outside the repository
+# python3-pyzbar, python3-numba and pocl-opencl-icd), Debian's /usr/bin/python3, a catkin workspace outside the repository
 # with a copy of the package in its src/. Builds it, checks that Debian's pyopencl + PoCL read exactly what
 # NumPy reads (tools/check_backends.py), and runs the rostest replay there.
 #   bash tools/system_ws.sh [WORKSPACE]      (default: a new temporary folder, removed afterwards)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 mapfile -t apt_pkgs < <(sed 's/#.*//' "$root/tools/debian-packages.txt" | tr -s ' ' '\n' | grep -v '^$')
-bash "$root/tools/apt-install.sh" "${apt_pkgs[@]}" python3-pyopencl python3-pyzbar pocl-opencl-icd python3-yaml
+bash "$root/tools/apt-install.sh" "${apt_pkgs[@]}" python3-pyopencl python3-pyzbar pocl-opencl-icd python3-yaml \
+  python3-numba
 
 if [ -n "${1:-}" ]; then
   ws="$1"; mkdir -p "$ws"

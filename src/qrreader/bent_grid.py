@@ -12,7 +12,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .rectify import alignment_positions, best_dark, function_patterns
+from .qr.layout import alignment_positions, function_patterns
+from .rectify import best_dark
 from .templates import ALIGNMENT_CELLS, FINDER_CELLS, draw_pattern, match_near
 
 SEARCH = 2.0       # modules around the predicted centre where an alignment pattern is looked for
@@ -127,4 +128,4 @@ def bent_dark(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, stop=N
     if centres is None:
         return None
     mask, fdark = function_patterns(size)
-    return best_dark(grey, centres, bool(pol), mask, fdark[mask], deblur)[0]
+    return best_dark(grey, centres, bool(pol), mask, fdark, deblur)[0]

@@ -11,3 +11,8 @@ class ImageFormatError(QRReaderError, ValueError):
 
 class BackendError(QRReaderError, RuntimeError):
     """The requested backend (e.g. OpenCL) is not available or failed."""
+
+
+class GridDecodeError(QRReaderError, ValueError):
+    """A module grid holds no readable QR code (qr.decode_grid): no format information, Reed-Solomon could not
+    correct it, or its segments break the standard; the message says which."""

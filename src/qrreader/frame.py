@@ -40,6 +40,7 @@ class Frame:
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
     deblur: bool = False                               # ReaderOptions.deblurred_grid
+    decoder: str = "grid"                              # ReaderOptions.decoder
     grid_grey: Optional[np.ndarray] = None             # what the grids sample, when not grey (sharpened_view)
     _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
     _clipped: Optional[np.ndarray] = None              # the grey image clipped (clipped_view), once made

@@ -1,10 +1,12 @@
-"""Reading a triplet (stages 5-7 for one candidate): its quad located, its guesses rendered best first, ZBar
-on each until one reads, under the frame's ZBar budget.
+"""Reading a triplet (stages 5-7 for one candidate): its quad located, its guesses tried best first until one
+reads: module grids by the grid decoder (qr/), crops by ZBar under the frame's ZBar budget.
 
-The guesses of a quad come from a generator (cf. zxing-cpp's SampleQR): the plain crop of the located quad
-(~95 % of what is read at all, on the zxing sets), its re-rendered grid, the crop binarized, the grid
-unregistered; then the other fourth-corner guesses; then, from version 2 on, the homography through the
-alignment pattern. The caller stops at the first that reads, so the later guesses cost nothing then.
+The guesses of a quad come from a generator (cf. zxing-cpp's SampleQR): its module grid sampled through the
+quad, then registered on the function patterns; then its crop and the crop binarized for ZBar (a code whose grid
+the quad misplaces: ZBar finds the code in the crop itself); then the other fourth-corner guesses; then, from
+version 2 on, the homography through the alignment pattern; then the bent grid. The caller stops at the first
+that reads, so the later guesses cost nothing then. With ReaderOptions.decoder="zbar" every rendering goes to ZBar
+(the grids drawn as pictures) in the order the reader had before the grid decoder: the crop first.
 """
 from __future__ import annotations
 
@@ -17,13 +19,19 @@ from .frame import Frame
 from .geometry import area, signed_area
 from .grouping import Triplet
 from .probes import timing_size, transition_rate
-from .rectify import GRIDS, PX_PER_MODULE, QUIET, homography, render, render_ppm
+from .qr import read_grid
+from .qr.decode import NO_FORMAT, NOT_A_SIZE
+from .rectify import PX_PER_MODULE, QUIET, homography, sample_grid
+from .renderings import GRIDS, grid_of, render, render_ppm
 from .result import QRCode
 
 UNCOUNTED = object()     # a triplet whose timing patterns were not counted yet
 _SIZE_FROM_TIMING = 25   # estimated sizes from which the timing patterns are counted
 _MIN_TRANSITIONS = 0.36  # an uncounted quad whose modules change less often than this is texture
 _LARGE_UNCOUNTED = 60    # uncounted quads this large get the crops only (docs/tuning.md)
+_SHARP_SIZE = 33        # codes up to this size get the sharpest fourth corner's grid (larger: it cost more than ZBar)
+_REFIT_ERRORS = 6        # a grid read with this many codewords corrected has its corners fitted to the symbol read
+                         # (fewer: the corners' error hardly changes, docs/tuning.md "Grid decoder")
 
 
 def timing_count(grey: np.ndarray, fp: FinderPatterns, t: Triplet, scale: float):
@@ -39,7 +47,12 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
     likely: a code is likely here (a small one, or one whose timing patterns counted its size), so the
     sharpened crop is worth its ZBar call too, where the frame's options ask for it. The bent grid, last,
     is gated by its own fit to the code's patterns (bent_grid.MIN_FIT)."""
-    for how in ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid"):
+    if frame.decoder == "zbar":
+        first = ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid")
+    else:
+        # the grids cost no ZBar call; a large uncounted quad (texture, mostly) gets the plain one only
+        first = ("plaingrid", "crop") if crops_only else ("plaingrid", "grid") + (("sharpgrid",) if quad.size <= _SHARP_SIZE else ()) + ("crop", "binarized")
+    for how in first:
         yield quad, how
     if likely and frame.sharpened and not crops_only:
         yield quad, "sharpened"       # blurred codes (bench/hardcases.py blur bins; docs/tuning.md)
@@ -49,12 +62,18 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
     for k, br in enumerate(quad.other_fourths()):
         q = quad.with_fourth(br)
         grid = k == 0 or q.size < 25
-        for how in ("crop",) if crops_only else ("crop", "grid", "binarized") if grid else ("crop", "binarized"):
+        if crops_only:
+            hows = ("crop",)
+        elif frame.decoder == "zbar":
+            hows = ("crop", "grid", "binarized") if grid else ("crop", "binarized")
+        else:
+            hows = ("grid", "crop", "binarized") if grid else ("crop", "binarized")
+        for how in hows:
             yield q, how
     aq = alignment_quad(frame.grey, quad, centres) if 25 <= quad.size <= 177 else None
     if aq is not None:
         frame.candidates.append(aq)
-        for how in ("grid",) if crops_only else ("crop", "grid"):
+        for how in ("grid",) if crops_only else ("crop", "grid") if frame.decoder == "zbar" else ("grid", "crop"):
             yield aq, how
     if frame.bent:
         # curved codes (bench/hardcases.py cylinder bins; docs/tuning.md), large uncounted ones too: curvature
@@ -94,9 +113,9 @@ def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet,
     # texture's triplets rarely count a size: the sharpened crop (one more ZBar call) only where a code is likely
     for q, how in guesses(frame, quad, centres, crops_only=n is None and quad.size >= _LARGE_UNCOUNTED,
                           likely=n is not None):
-        res = read_quad(frame, q, how, exempt)
-        if res is not None:
-            return to_result(q, res)
+        code = read_quad(frame, q, how, exempt)
+        if code is not None:
+            return code
         if frame.budget.spent:
             break       # the later guesses' crops are as large: refused as well
     frame.stats.rejected["ZBar budget spent" if frame.budget.spent else "no guess read"] += 1
@@ -104,17 +123,34 @@ def read_triplet(frame: Frame, dark: np.ndarray, fp: FinderPatterns, t: Triplet,
 
 
 def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
-    """ZBar on one rendering of a located code (rectify.render), if the budget allows: (text, data, ZBar's
-    corner points in crop pixels) or None."""
+    """One rendering of a located code read: a grid by the grid decoder, a crop (and with decoder="zbar" a drawn
+    grid too) by ZBar if the budget allows. The QRCode, or None."""
     if not np.all(np.isfinite(quad.corners)) or area(quad.corners) < 49:
         return None
     if frame.budget.past_deadline():
         frame.budget.spent = True       # no rendering either: the grid's registration takes up to ~20 ms
         return None
+    grey = frame.grid_grey if frame.grid_grey is not None and how in GRIDS else frame.grey
+    stop = frame.budget.past_deadline
+    if how in GRIDS and frame.decoder == "grid":
+        read = []
+
+        def accept(dark, corners):
+            """A registration round's grid that reads ends the registration."""
+            code = read_modules(frame, quad, dark, corners, grey, count=False)
+            read.append(code)
+            return code is not None
+
+        try:
+            got = grid_of(grey, quad.corners, quad.size, quad.pol, how, stop=stop, deblur=frame.deblur,
+                          accept=accept if how == "grid" else None)
+        except cv2.error:
+            return None
+        if got is None:
+            return None
+        return read[-1] if read and read[-1] is not None else read_modules(frame, quad, *got, grey=grey)
     try:
-        grey = frame.grid_grey if frame.grid_grey is not None and how in GRIDS else frame.grey
-        crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=frame.budget.past_deadline,
-                      deblur=frame.deblur)
+        crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=stop, deblur=frame.deblur)
     except cv2.error:
         return None
     if crop is None:
@@ -126,13 +162,50 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
     except TimeoutError:
         frame.budget.cut_short = frame.budget.spent = True   # ZBar goes on in the background; the frame ends
         return None
-    if res is None or render_ppm(how) == PX_PER_MODULE:
-        return res
+    if res is None:
+        return None
     text, data, points = res
-    return text, data, points * (PX_PER_MODULE / render_ppm(how))    # ZBar's points in crop pixels of 4 ppm
+    if render_ppm(how) != PX_PER_MODULE:
+        points = points * (PX_PER_MODULE / render_ppm(how))    # ZBar's points in crop pixels of 4 ppm
+    return to_result(quad, (text, data, points))
+
+
+def read_modules(frame: Frame, quad: Quad, dark: np.ndarray, corners: np.ndarray, grey: np.ndarray,
+                 count: bool = True):
+    """The grid decoder on a quad's module grid (sampled through `corners`: the quad's, or registered), as it is
+    and transposed (a mirrored code): the QRCode, or None with the reason counted in the frame's stats. A grid
+    read with many errors was sampled through corners partly off (error correction read it all the same): its
+    corners are fitted again to every module of the symbol read (rectify.sample_grid's registration).
+    count: the reason a grid did not read goes into the stats (not for registration rounds' grids)."""
+    got, why = read_grid(dark)
+    if got is None and why != NOT_A_SIZE:
+        got, why2 = read_grid(dark, mirrored=True)
+        why = why if why2 == NO_FORMAT else why2
+    if got is None:
+        if count:
+            frame.stats.rejected[why] += 1
+        return None
+    if got.errors >= _REFIT_ERRORS:
+        n = quad.size
+        fit = sample_grid(grey, corners, n, bool(quad.pol), register=True, deblur=frame.deblur,
+                          template=(np.ones((n, n), bool), got.modules))
+        if fit is not None:
+            corners = fit[1]
+    # the three finders' corners are measured (corners.ring_corners), the fourth estimated: the quad's corners are
+    # the code's, but for a fourth corner that the grid which read was sampled a module or more away from
+    # (registration's shifts centre the samples; they do not move the finders' edges: test_pose.py's sweep)
+    out = quad.corners.copy()
+    if np.hypot(*(corners[2] - out[2])) >= quad.module:
+        out[2] = corners[2]
+    # the grid's columns run TL -> TR of the quad; read transposed, the code's own TR is the quad's BL
+    corners = out[[0, 3, 2, 1]] if got.mirrored else out
+    return QRCode(data=got.data, text=got.text, corners=corners, inverted=bool(quad.pol),
+                  mirrored=bool(signed_area(corners) < 0), module_size=quad.module, size=quad.size,
+                  level=got.level, mask=got.mask, errors=got.errors, structured_append=got.structured_append)
 
 
 def to_result(q: Quad, res) -> QRCode:
+    """A QRCode from ZBar's (text, data, corner points in crop pixels of PX_PER_MODULE) on a crop of quad q."""
     text, data, points = res
     corners, mirrored = code_order(q, points)
     return QRCode(data=data, text=text, corners=corners, inverted=bool(q.pol), mirrored=mirrored,

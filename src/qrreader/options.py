@@ -21,6 +21,8 @@ from .backends import BACKENDS
 from .threshold import MAX_WINDOW, auto_window, check_window
 
 
+DECODERS = ("grid", "zbar")
+
 # What each effort level changes from the defaults (= "thorough", today's reader): how much work a frame gets.
 # A time bound is deadline_ms, apart (the node sets one). Measured: README, "How fast it reads"; bench/front.py.
 EFFORTS = {
@@ -70,6 +72,8 @@ class ReaderOptions:
     lost_third: bool = True               # a frame that read nothing but left finder-like pairs: around them at offset -C, for a third finder
     lost_finders: bool = True             # read two left-over finders as a code whose third finder was lost
     lost_finder_hypotheses: int = 120     # of those, at most this many hypotheses a pass (docs/tuning.md, "Lost finders")
+    # --- decoding
+    decoder: str = "grid"                 # "grid": module grids by the grid decoder (qr/), crops by ZBar; "zbar": all by ZBar (the thesis)
     # --- time
     deadline_ms: Optional[float] = None   # per frame: no new pass, candidate or ZBar call starts past it; None: none
     track: bool = False                   # a stream: the previous frame's codes read first at their corners (tracking.py)
@@ -89,6 +93,8 @@ class ReaderOptions:
             raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {self.effort!r}")
         if self.deadline_ms is not None and not self.deadline_ms > 0:
             raise ValueError(f"deadline_ms must be > 0 (or None for none), got {self.deadline_ms!r}")
+        if self.decoder not in DECODERS:
+            raise ValueError(f"decoder must be one of {', '.join(DECODERS)}, got {self.decoder!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.window is not None:

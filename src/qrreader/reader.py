@@ -93,7 +93,7 @@ class Reader:
         grey = stretch_contrast(grey)
         deadline = None if o.deadline_ms is None else t0 + 1e-3 * o.deadline_ms
         frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline), sharpened=o.sharpened_guess,
-                      bent=o.bent_grid, deblur=o.deblurred_grid)
+                      bent=o.bent_grid, deblur=o.deblurred_grid, decoder=o.decoder)
         window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
         if o.track and self._tracks and self._tracks_shape == grey.shape:

@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from .geometry import diagonal_intersection
+from .qr.decode import StructuredAppend
 
 
 @dataclass
@@ -17,14 +19,18 @@ class QRCode:
     finder pattern that is diagonal to the missing one).
     """
 
-    data: bytes                      # exact payload bytes (ZBar binary mode)
-    text: str                        # payload as text (ZBar's charset handling; invalid bytes replaced)
+    data: bytes                      # exact payload bytes (qr/text.py's rules)
+    text: str                        # payload as text (ECI, Shift-JIS, UTF-8 as ZBar reads them; never raises)
     corners: np.ndarray              # (4, 2) float64
     inverted: bool = False           # light modules on a dark background
     mirrored: bool = False           # the code was read from its mirror image
     module_size: float = 0.0         # mean module size in pixels
     size: int = 0                    # estimated modules per side (21, 25, ... 177); 0 when unknown
     center: np.ndarray = field(default=None)  # (2,) float64, intersection of the diagonals
+    level: str = ""                  # error correction "L", "M", "Q", "H" ("" when ZBar read it)
+    mask: int = -1                   # data mask 0..7 (-1 when ZBar read it)
+    errors: int = -1                 # codewords Reed-Solomon corrected (-1 when ZBar read it)
+    structured_append: Optional[StructuredAppend] = None   # (index, total, parity) of a structured-append part
 
     def __post_init__(self):
         self.corners = np.asarray(self.corners, dtype=np.float64).reshape(4, 2)
@@ -46,5 +52,9 @@ class QRCode:
             "mirrored": bool(self.mirrored),
             "module_size": round(float(self.module_size), 3),
             "version": self.version,
+            "level": self.level,
+            "errors": self.errors,
+            "structured_append": None if self.structured_append is None else [
+                self.structured_append.index, self.structured_append.total, self.structured_append.parity],
         }
 

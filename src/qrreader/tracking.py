@@ -19,7 +19,7 @@ import numpy as np
 from .corners import Quad, locate
 from .frame import Frame, PassState, covered
 from .geometry import diagonal_intersection, inside, signed_area
-from .guesses import read_quad, to_result
+from .guesses import read_quad
 from .rectify import rectify
 from .result import QRCode
 
@@ -78,11 +78,10 @@ def read_tracked(frame: Frame, tracks: List[Track]) -> int:
         if not alike:
             frame.stats.rejected["tracked: the scene changed"] += 1
             continue
-        res = read_quad(frame, t.quad, "crop", exempt=True)
-        if res is None:
+        code = read_quad(frame, t.quad, "crop", exempt=True)
+        if code is None:
             frame.stats.rejected["tracked: not read again"] += 1
             continue
-        code = to_result(t.quad, res)
         if any(c.data == code.data and inside(c.corners, code.center) for c in frame.found):
             continue
         frame.found.append(code)

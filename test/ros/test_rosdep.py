@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 DEP_TAGS = ("depend", "build_depend", "buildtool_depend", "build_export_depend", "exec_depend", "test_depend",
             "doc_depend")
 # third-party modules the package imports -> the key that installs them
-MODULE_KEYS = {"numpy": "python3-numpy", "cv2": "python3-opencv", "pyzbar": "python3-pyzbar",
+MODULE_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "cv2": "python3-opencv", "pyzbar": "python3-pyzbar",
                "pyopencl": "python3-pyopencl", "rosbags": "python3-rosbags-pip", "tqdm": "python3-tqdm",
                "PIL": "python3-pil", "yaml": "python3-yaml"}
 

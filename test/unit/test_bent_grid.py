@@ -6,7 +6,7 @@ import pytest
 from bench import hardcases
 from qrreader.bent_grid import bent_centres, fit_spline, spline_at
 from qrreader.options import ReaderOptions
-from qrreader.rectify import render
+from qrreader.renderings import render
 from qrreader.zbar import ZBar
 
 
@@ -65,7 +65,7 @@ def test_the_parallelogram_bent_grid_is_offered_only_when_the_timing_patterns_co
     from qrreader.guesses import guesses
 
     class _Frame:
-        bent, sharpened, candidates, grey = True, False, [], np.zeros((10, 10), np.uint8)
+        bent, sharpened, candidates, grey, decoder = True, False, [], np.zeros((10, 10), np.uint8), "grid"
     # the fourth corner 10 modules off the parallelogram's; version 1 (no alignment pattern to search for)
     quad = Quad(np.array([[0, 0], [100, 0], [140, 140], [0, 100]], np.float64), 21, 4.0, 0, None, [])
     bent = [q.corners[2].tolist() for q, how in guesses(_Frame(), quad, None, crops_only=True) if how == "bentgrid"]

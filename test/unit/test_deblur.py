@@ -42,7 +42,7 @@ def test_a_sharp_grid_keeps_the_plain_decision():
     mask, fdark = rectify.function_patterns(n)
     vals = rectify.module_samples(img, centres)
     assert (rectify.darker(rectify.blur_deconvolve(vals, rectify.DEBLUR)) != m).sum() > 0
-    dark, _ = rectify.best_dark(img, centres, False, mask, fdark[mask])
+    dark, _ = rectify.best_dark(img, centres, False, mask, fdark)
     assert (dark != m).sum() == 0
 
 

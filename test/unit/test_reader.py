@@ -178,14 +178,15 @@ def test_a_code_with_one_finder_lost_is_read(numpy_reader, lost, angle):
 @pytest.mark.parametrize("seed,n", [(1, 1), (101, 1), (201, 1), (205, 5)])
 def test_generated_robot_frames_read_in_one_pass(numpy_reader, seed, n):
     """bench/synth.py's 1080p robot frames: every code read in the first pass, and the clutter's
-    finder-like runs that are left over (no clean ring, no template match) cost no extra pass; the
-    texture triplets of the 5-code frame (neighbouring modules too alike) no ZBar call."""
+    finder-like runs that are left over (no clean ring, no template match) cost no extra pass; every code
+    is read from its grid and the texture triplets of the 5-code frame (neighbouring modules too alike) are
+    not crops for ZBar: no ZBar call."""
     from bench.synth import make_frame
     f = make_frame(1920, 1080, n, seed, require_zxing=False)
     got = numpy_reader.decode(f.grey)
     assert sorted(c.text for c in got) == sorted(f.texts)
     assert len(numpy_reader.last_stats.passes) == 1
-    assert numpy_reader.last_stats.zbar_calls == n
+    assert numpy_reader.last_stats.zbar_calls == 0
 
 
 def test_zbar_reads_a_crop_the_same_every_time():

@@ -1,9 +1,10 @@
 """Rectification renderings (stage 6): the re-rendered grid is drawn at rectify.GRID_PPM px a module, and
-what ZBar reads from it comes back in the crops' 4 px-a-module coordinates (guesses.read_quad)."""
+what ZBar reads from it comes back in the crops' 4 px-a-module coordinates (guesses.read_quad, decoder="zbar")."""
 import numpy as np
 import pytest
 
-from qrreader.rectify import GRID_PPM, PX_PER_MODULE, QUIET, render, render_ppm, sample_modules
+from qrreader.rectify import GRID_PPM, PX_PER_MODULE, QUIET, sample_modules
+from qrreader.renderings import render, render_ppm
 from qrreader.zbar import ZBar
 
 from conftest import modules, place, render as code_image

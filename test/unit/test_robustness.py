@@ -393,13 +393,13 @@ def fallback_warnings(caplog):
 
 
 def test_auto_backend_failing_mid_run_falls_back_once_and_keeps_reading(caplog):
-    r = qrreader.Reader(backend="auto")
+    r = qrreader.Reader(backend="auto", device="cpu")        # auto on a named OpenCL device (PoCL here)
     assert r.backend_name == "opencl"
     flaky = r._backend.active = FlakyBackend(r._backend.active, fail_at=4)    # inside backends.AutoBackend
     caplog.set_level(logging.WARNING, logger="qrreader")
     for text, img in frames(8):
         assert [c.text for c in r.decode(img)] == [text]      # the failing frame too
-    assert r.backend_name == "numpy" and r.device_name is None and flaky.calls == 4
+    assert r.backend_name == "cpu" and r.device_name is None and flaky.calls == 4
     warnings = fallback_warnings(caplog)
     assert len(warnings) == 1 and "CL_OUT_OF_RESOURCES" in warnings[0].getMessage()
 
@@ -407,7 +407,7 @@ def test_auto_backend_failing_mid_run_falls_back_once_and_keeps_reading(caplog):
 def test_opencl_call_failing_mid_run_falls_back(caplog, monkeypatch):
     """The failure inside a real OpenCLBackend: pyopencl's enqueue calls start raising after a few frames."""
     import pyopencl as cl
-    r = qrreader.Reader(backend="auto")
+    r = qrreader.Reader(backend="auto", device="cpu")
     assert r.backend_name == "opencl"
     calls = {"n": 0}
 
@@ -425,7 +425,7 @@ def test_opencl_call_failing_mid_run_falls_back(caplog, monkeypatch):
     for text, img in frames(8):
         assert [c.text for c in r.decode(img)] == [text]
     assert calls["n"] > 6, "the injected failure never triggered (backends/opencl.py no longer calls enqueue_copy/map?)"
-    assert r.backend_name == "numpy"
+    assert r.backend_name == "cpu"
     warnings = fallback_warnings(caplog)
     assert len(warnings) == 1 and "DEVICE_NOT_AVAILABLE" in warnings[0].getMessage()
 
@@ -441,9 +441,10 @@ def test_explicit_opencl_backend_failing_raises_a_typed_error():
     assert r.backend_name == "opencl"     # no silent switch when OpenCL was asked for
 
 
-def test_numpy_backend_after_fallback_matches_a_numpy_reader(numpy_reader):
-    r = qrreader.Reader(backend="auto")
+def test_host_backend_after_fallback_matches_a_numpy_reader(numpy_reader):
+    from qrreader.backends import CPUBackend
+    r = qrreader.Reader(backend="auto", device="cpu")
     r._backend.active = FlakyBackend(r._backend.active, fail_at=1)
     for _, img in frames(3):
         assert summary(r.decode(img)) == summary(numpy_reader.decode(img))
-    assert isinstance(r._backend.active, NumpyBackend)
+    assert isinstance(r._backend.active, CPUBackend)

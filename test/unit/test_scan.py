@@ -1,3 +1,4 @@
+import cv2
 import numpy as np
 import pytest
 
@@ -235,3 +236,57 @@ def test_a_stream_of_4k_frames_allocates_no_buffers_after_the_first(monkeypatch)
     r.decode(frame)
     r.decode(frame)
     assert made == []
+
+
+# --- issue 28: the compiled CPU backend's one fused pass ---
+
+def test_the_cpu_backend_computes_exactly_what_numpy_computes():
+    from qrreader.backends import CPUBackend
+    ref, be = NumpyBackend(), CPUBackend()
+    for g in _grey_images():
+        for window, c, mh in ((3, 0, 64), (33, 10, 64), (9, -7, 2), (255, 10, 0), (5, 300, 64), (7, -1000, 64)):
+            d1, r1, c1 = be.threshold_scan(g, window, c, 5, 8, mh)
+            d2, r2, c2 = ref.threshold_scan(g, window, c, 5, 8, mh)
+            assert np.array_equal(d1, d2) and _same(r1, r2) and _same(c1, c2), (g.shape, window, c, mh)
+            assert d1.dtype == np.uint8 and r1.line.dtype == np.int32 and r1.pol.dtype == np.uint8
+    for tol in ((5, 8), (8, 8), (3, 4)):        # other tolerances, on a frame with every kind of run
+        g = render("tolerances", scale=2, border=1)
+        d1, r1, c1 = be.threshold_scan(g, 15, 5, *tol, 64)
+        d2, r2, c2 = ref.threshold_scan(g, 15, 5, *tol, 64)
+        assert _same(r1, r2) and _same(c1, c2)
+
+
+def test_the_cpu_backend_on_real_photos():
+    from qrreader.backends import CPUBackend
+    be, ref = CPUBackend(), NumpyBackend()
+    for f in sorted((DATA / "zxing").rglob("*.png"))[:6]:
+        g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+        for w in (33, 91):
+            d1, r1, c1 = be.threshold_scan(g, w, 10, 5, 8, 64)
+            d2, r2, c2 = ref.threshold_scan(g, w, 10, 5, 8, 64)
+            assert np.array_equal(d1, d2) and _same(r1, r2) and _same(c1, c2), f.name
+
+
+def test_the_cpu_pass_is_the_same_interpreted(tmp_path):
+    """NUMBA_DISABLE_JIT=1 runs backends/cpu.py's pass as Python: the same dark image and hits (a small frame:
+    interpreted it is slow)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json, numpy as np\n"
+        "from qrreader.backends.cpu import threshold_scan\n"
+        "from qrreader import jit\n"
+        "g = (np.random.default_rng(3).integers(0, 2, (37, 45)) * 200 + 20).astype(np.uint8)\n"
+        "g[5:12, 4:11] = 20; g[6:11, 5:10] = 220; g[7:10, 6:9] = 20\n"
+        "d, r, c = threshold_scan(g, 9, 5, 5, 8, 64)\n"
+        "print(json.dumps([jit.compiled(), d.tolist(), r.tolist(), c.tolist()]))\n")
+    runs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        p = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
+        runs.append(json.loads(p.stdout))
+    assert runs[0][0] is True and runs[1][0] is False
+    assert runs[0][1:] == runs[1][1:] and runs[0][2]

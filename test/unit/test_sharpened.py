@@ -1,5 +1,5 @@
 """Blurred codes (issue 15): located, but no rendering of the crop reads; the crop unsharp-masked does
-(rectify.render "sharpened", the last guess of a quad in `thorough`). Not located at all: the frame
+(renderings.render "sharpened", the last guess of a quad in `thorough`). Not located at all: the frame
 unsharp-masked is (passes.sharpened, the last pass in `thorough`)."""
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ import pytest
 import qrreader
 from bench import hardcases
 from qrreader.options import ReaderOptions
-from qrreader.rectify import render
+from qrreader.renderings import render
 
 
 @pytest.fixture(scope="module")

@@ -70,6 +70,7 @@ class OpenCLBackend:
         if layout not in LAYOUTS:
             raise BackendError(f"OpenCL layout must be one of {LAYOUTS}, got {layout!r}")
         self.layout = layout
+        self.is_gpu = bool(dev.type & cl.device_type.GPU)
         self.segments = dict(GPU_SEGMENTS, **(segments or {}))
         try:
             self.ctx = cl.Context([dev])
