@@ -19,15 +19,18 @@ workers: 1                  # frames read at once, each by a Reader of its own o
 effort: "balanced"          # how much work a frame gets (qrreader.options.EFFORTS): fast (the first pass
                             # and a window fitted to finder-like left-overs, a small ZBar budget), balanced
                             # (no lost-finder search, half the ZBar calls and pixels), thorough (every pass)
+decoder: "grid"             # grid: each located code's sampled module grid read by the grid decoder (Reed-
+                            # Solomon decides), ZBar only on crops whose grids do not read; zbar: every
+                            # rendering to ZBar (the thesis's route)
 deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
                             # the frame is published with what it read (counted as cut short); 0 = none
 track: true                 # read the previous frame's codes first at their corners (one ZBar call each
                             # while a code stays within its quiet zone; its corners then come from this
                             # frame's finder patterns); the whole frame is still scanned for new codes
                             # (qrreader.tracking)
-backend: "auto"             # auto (OpenCL when a device works, else NumPy), opencl, numpy
-device: ""                  # OpenCL device: gpu, cpu, P:D indices or part of the device name; empty:
-                            # $QRREADER_OPENCL_DEVICE, else the first GPU, else the first device
+backend: "auto"             # auto (OpenCL on a GPU, else the compiled CPU backend), cpu, opencl, numpy
+device: ""                  # OpenCL device: gpu, cpu, P:D indices or part of the device name (auto then
+                            # uses it); empty: $QRREADER_OPENCL_DEVICE, else the first GPU
 window: 0                   # [pixels, odd] adaptive-threshold window side (an even value is raised by one);
                             # 0 = chosen from the image size
 C: 10                       # [grey levels (0-255)] adaptive-threshold offset: a pixel is dark when it is

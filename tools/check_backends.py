@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""The OpenCL backend reads exactly what the NumPy backend reads, on whatever pyopencl and OpenCL driver
-this interpreter has (tools/system_ws.sh: Debian's python3-pyopencl and pocl-opencl-icd).
+"""The OpenCL and the compiled CPU backends read exactly what the NumPy backend reads, on whatever pyopencl,
+OpenCL driver and Numba this interpreter has (tools/system_ws.sh: Debian's python3-pyopencl, pocl-opencl-icd
+and python3-numba).
 
     check_backends.py BAG_OR_IMAGE_FOLDER...
 
-Exit 0 when every frame gives the same codes (texts, payload bytes, corners to 1e-6 px) on both, at least
-one code was read and the OpenCL reader really ran on OpenCL (no fallback); 1 otherwise.
+Exit 0 when every frame gives the same codes (texts, payload bytes, corners to 1e-6 px) on all three, at least
+one code was read, the OpenCL reader really ran on OpenCL and the CPU one compiled (no fallback); 1 otherwise.
 """
 import argparse
 import sys
@@ -42,20 +43,23 @@ def main(argv=None) -> int:
     import pyopencl
     import qrreader
     print(f"pyopencl {'.'.join(map(str, pyopencl.VERSION))} from {Path(pyopencl.__file__).parent}")
+    import numba
     ocl = qrreader.Reader(backend="opencl")
+    cpu = qrreader.Reader(backend="cpu")
     ref = qrreader.Reader(backend="numpy")
-    print(f"OpenCL device: {getattr(ocl, 'device_name', '?')}")
+    print(f"OpenCL device: {getattr(ocl, 'device_name', '?')}; numba {numba.__version__} from "
+          f"{Path(numba.__file__).parent}")
     n_frames = n_codes = bad = 0
     for path in args.inputs:
         for name, img in frames(path):
-            a, b = codes(ocl, img), codes(ref, img)
+            a, c, b = codes(ocl, img), codes(cpu, img), codes(ref, img)
             n_frames += 1
             n_codes += len(b)
-            if a != b:
+            if a != b or c != b:
                 bad += 1
-                print(f"DIFFERENT {name}: opencl {a} numpy {b}")
-    if ocl.backend_name != "opencl":
-        print(f"the OpenCL reader fell back to {ocl.backend_name}")
+                print(f"DIFFERENT {name}: opencl {a} cpu {c} numpy {b}")
+    if ocl.backend_name != "opencl" or cpu.backend_name != "cpu":
+        print(f"a reader fell back: {ocl.backend_name}, {cpu.backend_name}")
         return 1
     print(f"{n_frames} frames, {n_codes} codes, {bad} frames differ")
     return 0 if bad == 0 and n_codes > 0 else 1

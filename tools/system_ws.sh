@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The ROS way, without the .venv: Debian's packages only (tools/debian-packages.txt plus python3-pyopencl,
 # python3-pyzbar, python3-numba and pocl-opencl-icd), Debian's /usr/bin/python3, a catkin workspace outside the repository
-# with a copy of the package in its src/. Builds it, checks that Debian's pyopencl + PoCL read exactly what
-# NumPy reads (tools/check_backends.py), and runs the rostest replay there.
+# with a copy of the package in its src/. Builds it, checks that Debian's pyopencl + PoCL and Debian's Numba read
+# exactly what NumPy reads (tools/check_backends.py), and runs the rostest replay there.
 #   bash tools/system_ws.sh [WORKSPACE]      (default: a new temporary folder, removed afterwards)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -41,13 +41,13 @@ echo "== catkin_make with /usr/bin/python3"
 
 status=0
 in_ws() { (cd "$ws" && "${clean[@]}" bash -c 'source devel/setup.bash && exec "$@"' bash "$@"); }
-echo "== Debian's pyopencl and PoCL against NumPy"
+echo "== Debian's pyopencl and PoCL, and Debian's Numba, against NumPy"
 in_ws /usr/bin/python3 src/qrreader/tools/check_backends.py src/qrreader/test/bags/demo.bag \
   src/qrreader/test/data/zxing || status=1
 echo "== rostest qrreader replay.test (system python)"
 in_ws rostest qrreader replay.test || { echo "rostest replay.test FAILED in the system-python workspace"; status=1; }
-# the node must have read on Debian's PoCL, not fallen back to NumPy
-grep -rqs "backend opencl on" "$ws/.ros/log" || { echo "the node did not run on OpenCL (logs: $ws/.ros/log)"; status=1; }
+# the node must have read on the CPU backend compiled by Debian's Numba (auto without a GPU), not fallen back
+grep -rqs "backend cpu" "$ws/.ros/log" || { echo "the node did not run on the cpu backend (logs: $ws/.ros/log)"; status=1; }
 if [ -n "${temporary:-}" ]; then
   if [ $status -eq 0 ]; then rm -rf "$ws"; else echo "kept the workspace for a look: $ws"; fi
 fi

@@ -89,7 +89,7 @@ def _cores() -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="qrreader", description=__doc__)
     ap.add_argument("paths", nargs="+", metavar="PATH", help="image files, folders (recursive) or videos")
-    ap.add_argument("--backend", choices=("auto", "opencl", "numpy"), default="auto")
+    ap.add_argument("--backend", choices=("auto", "cpu", "opencl", "numpy"), default="auto")
     ap.add_argument("--device", default=None, help="OpenCL device: gpu, cpu, P:D or a name substring")
     ap.add_argument("--window", type=int, default=None, help="threshold window in px (odd); default scales with the image")
     ap.add_argument("-C", type=int, default=10, help="threshold offset in grey levels (default 10)")
@@ -97,6 +97,8 @@ def main(argv=None) -> int:
                     help="fast | balanced | thorough (default: a folder of photos wants every code)")
     ap.add_argument("--deadline-ms", type=float, default=None,
                     help="per image: no new pass or ZBar call after this many ms (default: the effort's)")
+    ap.add_argument("--decoder", choices=("grid", "zbar"), default="grid",
+                    help="grid: sampled grids by the grid decoder, crops by ZBar (default); zbar: all by ZBar")
     ap.add_argument("--track", action="store_true",
                     help="videos: each frame reads the previous frame's codes first at their corners "
                          "(qrreader.tracking); forgotten at each new file")
@@ -128,9 +130,10 @@ def main(argv=None) -> int:
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)  # silent: we report unreadable files ourselves
 
-    from . import Reader
+    from . import Reader, warm_up
     from .errors import QRReaderError
-    reader_kwargs = dict(effort=args.effort, backend=args.backend, device=args.device, window=args.window, C=args.C)
+    reader_kwargs = dict(effort=args.effort, backend=args.backend, device=args.device, window=args.window, C=args.C,
+                         decoder=args.decoder)
     if args.deadline_ms is not None:
         reader_kwargs["deadline_ms"] = args.deadline_ms
     if args.track:
@@ -140,6 +143,7 @@ def main(argv=None) -> int:
     except (QRReaderError, ValueError) as exc:
         print(f"qrreader: {exc}", file=sys.stderr)
         return 2
+    warm_up(reader)                       # the compiled stages before the first file's time is taken
 
     files = list(expand(args.paths))
     bar = None
@@ -188,9 +192,10 @@ def _worker_init(reader_kwargs, pose=None):
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     if hasattr(cv2, "setLogLevel"):
         cv2.setLogLevel(0)
-    from . import Reader
+    from . import Reader, warm_up
     try:
         _worker_reader = Reader(**reader_kwargs)
+        warm_up(_worker_reader)
     except Exception as exc:  # noqa: BLE001 - reported by the parent, which then stops
         _worker_reader = _SetUpError(exc)
 

@@ -487,7 +487,7 @@ SITECUSTOMIZE = textwrap.dedent("""
 """)
 
 
-def injected_node(tmp_path, ns, inject=None, kernel_dir=None):
+def injected_node(tmp_path, ns, inject=None, kernel_dir=None, device=None):
     site = tmp_path / "site"
     site.mkdir()
     (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
@@ -497,8 +497,10 @@ def injected_node(tmp_path, ns, inject=None, kernel_dir=None):
             mp.setenv("QRREADER_TEST_INJECT", inject)
         if kernel_dir:
             mp.setenv("QRREADER_KERNEL_DIR", str(kernel_dir))
-        return prime(NodeProcess(ns, tmp_path / "node.log", compressed=False,
-                                 params={"backend": "auto", "stats_period": 0}))
+        params = {"backend": "auto", "stats_period": 0}
+        if device:
+            params["device"] = device           # auto on a named OpenCL device (without one it takes the CPU backend)
+        return prime(NodeProcess(ns, tmp_path / "node.log", compressed=False, params=params))
 
 
 def read_frames(n, count, prefix):
@@ -515,38 +517,39 @@ def nocl_node(ros_node, tmp_path_factory):
     n.stop()
 
 
-def test_node_without_opencl_runs_on_numpy_with_one_warning(nocl_node):
+def test_node_without_opencl_runs_on_the_cpu_backend(nocl_node):
+    # no GPU here: "auto" takes the compiled CPU backend, and without OpenCL nothing is lost (no warning)
     read_frames(nocl_node, 3, "no OpenCL")
     log = nocl_node.log()
-    assert "backend numpy" in log
-    assert log.count("OpenCL unavailable") == 1, log[-2000:]     # on the console (and /rosout), once
+    assert "backend cpu" in log
+    assert "OpenCL unavailable" not in log, log[-2000:]
 
 
-def test_node_with_an_opencl_program_that_fails_to_build_runs_on_numpy(ros_node, tmp_path):
+def test_node_with_an_opencl_program_that_fails_to_build_runs_on_the_cpu_backend(ros_node, tmp_path):
     kernels = tmp_path / "kernels"
     kernels.mkdir()
     for f in (ROOT / "kernels").glob("*.cl"):
         (kernels / f.name).write_text(f.read_text())
     (kernels / "threshold.cl").write_text((ROOT / "test" / "data" / "broken_kernels" / "threshold.cl").read_text())
-    n = injected_node(tmp_path, "/nobuild", kernel_dir=kernels)
+    n = injected_node(tmp_path, "/nobuild", kernel_dir=kernels, device="cpu")
     try:
         read_frames(n, 3, "no build")
         log = n.log()
-        assert "backend numpy" in log
+        assert "backend cpu" in log
         assert log.count("OpenCL unavailable") == 1 and "failed to build" in log, log[-2000:]
     finally:
         n.stop()
 
 
 def test_node_survives_opencl_failing_mid_run(ros_node, tmp_path):
-    """pyopencl's enqueue calls start failing after 20 calls (a few frames): one warning, then NumPy, and
-    every frame, the failing one included, is read."""
-    n = injected_node(tmp_path, "/clfail", inject="fail-after:20")
+    """pyopencl's enqueue calls start failing after 20 calls (a few frames): one warning, then the CPU backend,
+    and every frame, the failing one included, is read."""
+    n = injected_node(tmp_path, "/clfail", inject="fail-after:20", device="cpu")
     try:
         assert "backend opencl" in n.log()
         read_frames(n, 10, "mid-run")
         log = n.log()
-        assert log.count("falling back to the NumPy backend") == 1, log[-3000:]
+        assert log.count("falling back to the cpu backend") == 1, log[-3000:]
         assert "DEVICE_NOT_AVAILABLE (injected)" in log
         assert "skipped" not in log
         assert n.proc.poll() is None

@@ -359,8 +359,9 @@ def test_lazy_no_processing_without_subscribers_then_resume(lazy_node):
 
 
 def test_diagnostics_content_fallback_warning_and_reconfigure(lazy_node):
-    """The NumPy fallback is a WARN with backend/device/rates/latency; dynamic_reconfigure to backend numpy
-    (requested, not a fallback) makes it OK; window and C change at run time (window made odd); an
+    """An OpenCL device named that does not open is a WARN (the node reads on the CPU backend) with
+    backend/device/rates/latency; dynamic_reconfigure to backend numpy (requested: the device is not used) makes
+    it OK; window and C change at run time (window made odd); an
     impossible backend is refused and the old values are kept."""
     from dynamic_reconfigure.client import Client
 
@@ -372,8 +373,8 @@ def test_diagnostics_content_fallback_warning_and_reconfigure(lazy_node):
         time.sleep(0.2)
     st = latest_status(diags, lazy_node, lambda s: int(values(s)["frames processed"]) >= 1)
     v = values(st)
-    assert st.level == 1 and "NumPy" in st.message, st.message
-    assert v["backend"] == "numpy" and v["backend requested"] == "auto" and v["OpenCL device"] == "none"
+    assert st.level == 1 and "unavailable: reading on the cpu backend" in st.message, st.message
+    assert v["backend"] == "cpu" and v["backend requested"] == "auto" and v["OpenCL device"] == "none"
     for key in ("input rate (Hz)", "processed rate (Hz)", "dropped rate (Hz)", "frames dropped (a newer one arrived)",
                 "latency mean (ms)", "latency max (ms)", "decode time mean (ms)"):
         assert key in v

@@ -44,6 +44,11 @@ def test_diagnostics_levels():
     assert fallback.level == diagnostics.WARN and "NumPy" in fallback.message
     chosen = _eval(_snap(5.0, received=10, processed=10), start, backend="numpy", requested="numpy")
     assert chosen.level == diagnostics.OK
+    cpu = _eval(_snap(5.0, received=10, processed=10), start, backend="cpu", requested="auto", device=None)
+    assert cpu.level == diagnostics.OK                          # no GPU: the CPU backend is auto's choice
+    named = _eval(_snap(5.0, received=10, processed=10), start, backend="cpu", requested="auto", device=None,
+                  device_requested="gpu")
+    assert named.level == diagnostics.WARN and "'gpu' unavailable: reading on the cpu backend" in named.message
     idle = _eval(_snap(5.0, received=10, idle=10), start, wanted=False)
     assert idle.level == diagnostics.OK and idle.message.startswith("idle")
     unreadable = _eval(_snap(5.0, received=10, skipped=10), start)

@@ -266,3 +266,35 @@ def test_enlarged_boxes_match_the_whole_frame_enlarged_within_them():
     assert out.shape == whole.shape and out[300:, :300].min() == 255          # light outside the boxes
     for x0, y0, x1, y1 in boxes:   # the same pixels away from a box's edge (cubic needs 2 px of context)
         assert np.array_equal(out[y0 + 4:y1 - 4, x0 + 4:x1 - 4], whole[y0 + 4:y1 - 4, x0 + 4:x1 - 4])
+
+
+def test_grids_are_read_by_the_grid_decoder_and_decoder_zbar_keeps_the_thesis_route():
+    import segno
+    """The default decoder reads the sampled grid (no ZBar call) and says what it read; decoder="zbar" gives the
+    rectified crop to ZBar first, as the thesis did, and reads the same text and bytes."""
+    img = render("thesis route", scale=6, error="q")
+    grid = qrreader.Reader(backend="numpy")
+    zbar = qrreader.Reader(backend="numpy", decoder="zbar")
+    a, b = grid.decode(img), zbar.decode(img)
+    assert [(c.text, c.data) for c in a] == [(c.text, c.data) for c in b] == [("thesis route", b"thesis route")]
+    assert grid.last_stats.zbar_calls == 0 and zbar.last_stats.zbar_calls >= 1
+    q = segno.make_qr("thesis route", error="q")          # as conftest.render made it (segno boosts the level)
+    assert (a[0].level, a[0].errors, a[0].version, a[0].mask) == (q.error, 0, q.version, q.mask)
+    assert (b[0].level, b[0].mask, b[0].errors) == ("", -1, -1)           # ZBar does not say
+    with pytest.raises(ValueError, match="decoder must be one of"):
+        qrreader.Reader(decoder="quirc")
+
+
+def test_structured_append_parts_are_read_with_their_place():
+    import cv2
+    import segno
+    seq = segno.make_sequence("part of a longer message, " * 6, symbol_count=3)
+    tiles = []
+    for q in seq:
+        tile = np.kron(np.pad(~np.array(q.matrix, bool), 4, constant_values=True).astype(np.uint8) * 255,
+                       np.ones((4, 4), np.uint8))
+        tiles.append(cv2.resize(tile, (260, 260), interpolation=cv2.INTER_NEAREST))
+    codes = qrreader.Reader(backend="numpy").decode(np.hstack(tiles))
+    parts = sorted((c.structured_append.index, c.structured_append.total, c.text) for c in codes)
+    assert [p[:2] for p in parts] == [(0, 3), (1, 3), (2, 3)]
+    assert "".join(p[2] for p in parts) == "part of a longer message, " * 6

@@ -18,7 +18,7 @@ from ..scan import Hits
 from ..threshold import clamp_c
 
 
-@njit
+@njit(inline="always")
 def _finder(l0, l1, l2, l3, l4, tol1, tolc):
     """The total width of five runs in the ratio 1:1:3:1:1 (scan.py's integer test), or 0."""
     t = l0 + l1 + l2 + l3 + l4
@@ -55,108 +55,162 @@ def _row_sums(g, r, out):
             s -= g[x - r]
 
 
+@njit(inline="always")
+def _column_run(x, y, colour, cs, limit, tol1, tolc, cols, ncols):
+    """Column x's run of `colour` ended at row y: its state cs[x] (the last five runs, the newest at 4; how many;
+    the current run's start; hits found) moved on, a hit appended when five runs fit."""
+    s = cs[x]
+    l0, l1, l2, l3 = s[1], s[2], s[3], s[4]
+    l4 = y - s[6]
+    s[0], s[1], s[2], s[3], s[4] = l0, l1, l2, l3, l4
+    s[5] += 1
+    if s[5] >= 5 and s[7] < limit:
+        t = _finder(l0, l1, l2, l3, l4, tol1, tolc)
+        if t:
+            cols = _grow(cols, ncols)
+            cols[ncols, 0] = x
+            cols[ncols, 1] = 2 * (s[6] - l3) - l2
+            cols[ncols, 2] = t
+            cols[ncols, 3] = 1 - colour
+            ncols += 1
+            s[7] += 1
+    s[6] = y
+    return cols, ncols
+
+
+_DEBRUIJN = np.array([0, 1, 48, 2, 57, 49, 28, 3, 61, 58, 50, 42, 38, 29, 17, 4, 62, 55, 59, 36, 53, 51, 43, 22, 45,
+                      39, 33, 30, 24, 18, 12, 5, 63, 47, 56, 27, 60, 41, 37, 16, 54, 35, 52, 21, 44, 32, 23, 11, 46,
+                      26, 40, 15, 34, 20, 31, 10, 25, 14, 19, 9, 13, 8, 7, 6], np.int64)
+
+
+@njit(inline="always")
+def _lowest_bit(t):
+    """The index of the lowest set bit of t (uint64, not 0): a de Bruijn multiply."""
+    return _DEBRUIJN[((t & (~t + np.uint64(1))) * np.uint64(0x03F79D71B4CB0A89)) >> np.uint64(58)]
+
+
+@njit
+def _pack(d, words):
+    """words (uint64) = the row d (uint8 0/1) packed 64 pixels a word, pixel x at bit x % 64 of word x // 64;
+    bits past the row's end 0. Eight pixels at a time: their bytes as one little-endian uint64, whose product
+    with 0x0102040810204080 gathers lane k at bit 56 + k."""
+    w = d.shape[0]
+    n8 = w // 8
+    d8 = d[:8 * n8].view(np.uint64)
+    magic = np.uint64(0x0102040810204080)
+    for k in range(words.shape[0]):
+        v = np.uint64(0)
+        for j in range(8):
+            i = 8 * k + j
+            if i < n8:
+                v |= ((d8[i] * magic) >> np.uint64(56)) << np.uint64(8 * j)
+        words[k] = v
+    for x in range(8 * n8, w):
+        words[x >> 6] |= np.uint64(d[x]) << np.uint64(x & 63)
+
+
 @njit
 def threshold_scan(grey, window, c, tol1, tolc, max_hits):
     """(dark uint8 0/1, row hits (n, 4), column hits (m, 4)) of a uint8 frame: threshold.threshold and
     scan.scan in one pass. A hit is (line, centre of the middle run in half pixels, total width, polarity),
-    sorted by line and position, at most max_hits a line (<= 0: all), the first along it."""
+    sorted by line and position, at most max_hits a line (<= 0: all), the first along it. Each row is packed 64
+    pixels a word: its run boundaries are one shift and xor a word, where it differs from the row above the
+    columns' runs end; only those are visited (cf. kernels/finder_scan.cl's scan_bits)."""
     h, w = grey.shape
     r = window // 2
     limit = max_hits if max_hits > 0 else 1 << 30
     dark = np.empty((h, w), np.uint8)
     ax = window_area_c(w, r)
     ay = window_area_c(h, r)
-    ring = np.empty((2 * r + 2, w), np.int32)        # the row sums of the window's rows (and the next one)
+    R = 2 * r + 2
+    ring = np.empty((R, w), np.int32)                # the row sums of the window's rows (and the next one)
     col = np.zeros(w, np.int32)                      # the window's sum at each column of the current row
     for y in range(min(r, h - 1) + 1):
-        _row_sums(grey[y], r, ring[y % (2 * r + 2)])
-        col += ring[y % (2 * r + 2)]
+        _row_sums(grey[y], r, ring[y % R])
+        ry = ring[y % R]
+        for x in range(w):
+            col[x] += ry[x]
+    c32 = np.int32(c)
+    nw = (w + 63) // 64
+    words = np.zeros(nw, np.uint64)
+    above = np.zeros(nw, np.uint64)
     rows = np.empty((max(h, 16), 4), np.int32)
     nrows = 0
-    # each column's scan state: the last five runs (c4 the newest), how many, the current colour and run start
-    c0 = np.zeros(w, np.int32)
-    c1 = np.zeros(w, np.int32)
-    c2 = np.zeros(w, np.int32)
-    c3 = np.zeros(w, np.int32)
-    c4 = np.zeros(w, np.int32)
-    cn = np.zeros(w, np.int32)
-    cstart = np.zeros(w, np.int32)
-    cfound = np.zeros(w, np.int32)
+    cs = np.zeros((w, 8), np.int32)                  # each column's scan state (_column_run): one cache line
     cols = np.empty((max(w, 16), 4), np.int32)       # (x, pos2, width, pol), in the order found (by row)
     ncols = 0
+    one = np.uint64(1)
     for y in range(h):
         g = grey[y]
         d = dark[y]
         a = ay[y]
         for x in range(w):
-            d[x] = 1 if (np.int32(g[x]) + c) * (a * ax[x]) < col[x] else 0
-        # the row's runs
+            d[x] = np.uint8((np.int32(g[x]) + c32) * (a * ax[x]) < col[x])
+        _pack(d, words)
+        if y == 0:
+            above[:] = words
+        # the row's runs: its boundaries word by word, then the one at the row's end
         l0 = l1 = l2 = l3 = l4 = 0
         n = 0
         found = 0
         start = 0
-        cur = d[0]
-        for x in range(1, w + 1):
-            if x < w and d[x] == cur:
-                continue
-            l0, l1, l2, l3, l4 = l1, l2, l3, l4, x - start
-            n += 1
-            if n >= 5 and found < limit:
-                t = _finder(l0, l1, l2, l3, l4, tol1, tolc)
-                if t:
-                    rows = _grow(rows, nrows)
-                    rows[nrows, 0] = y
-                    rows[nrows, 1] = 2 * (start - l3) - l2
-                    rows[nrows, 2] = t
-                    rows[nrows, 3] = 1 - cur
-                    nrows += 1
-                    found += 1
-            start = x
-            if x < w:
-                cur = d[x]
-        # the columns' runs that end at this row
-        p = dark[y - 1] if y > 0 else d
-        for x in range(w):
-            if d[x] == p[x]:
-                continue
-            cc0, cc1, cc2, cc3 = c1[x], c2[x], c3[x], c4[x]
-            cc4 = y - cstart[x]
-            c0[x], c1[x], c2[x], c3[x], c4[x] = cc0, cc1, cc2, cc3, cc4
-            cn[x] += 1
-            if cn[x] >= 5 and cfound[x] < limit:
-                t = _finder(cc0, cc1, cc2, cc3, cc4, tol1, tolc)
-                if t:
-                    cols = _grow(cols, ncols)
-                    cols[ncols, 0] = x
-                    cols[ncols, 1] = 2 * (cstart[x] - cc3) - cc2
-                    cols[ncols, 2] = t
-                    cols[ncols, 3] = 1 - p[x]
-                    ncols += 1
-                    cfound[x] += 1
-            cstart[x] = y
+        cur = np.int64(d[0])
+        carry = words[0] & one                       # "pixel -1" = pixel 0: no boundary at 0
+        for k in range(nw + 1):
+            if k < nw:
+                v = words[k]
+                t = v ^ ((v << one) | carry)
+                carry = v >> np.uint64(63)
+                if k == nw - 1 and w % 64:
+                    t &= (one << np.uint64(w % 64)) - one
+            else:
+                t = one                              # the row's end
+            while t:
+                x = 64 * k + _lowest_bit(t) if k < nw else w
+                t &= t - one
+                l0, l1, l2, l3, l4 = l1, l2, l3, l4, x - start
+                n += 1
+                if n >= 5 and found < limit:
+                    tw = _finder(l0, l1, l2, l3, l4, tol1, tolc)
+                    if tw:
+                        rows = _grow(rows, nrows)
+                        rows[nrows, 0] = y
+                        rows[nrows, 1] = 2 * (start - l3) - l2
+                        rows[nrows, 2] = tw
+                        rows[nrows, 3] = 1 - cur
+                        nrows += 1
+                        found += 1
+                cur ^= 1
+                start = x
+        # the columns' runs that end at this row: where it differs from the row above
+        for k in range(nw):
+            t = words[k] ^ above[k]
+            while t:
+                x = 64 * k + _lowest_bit(t)
+                t &= t - one
+                colour = np.int64((above[k] >> np.uint64(x - 64 * k)) & one)
+                cols, ncols = _column_run(x, y, colour, cs, limit, tol1, tolc, cols, ncols)
+            above[k] = words[k]
         # slide the window down a row
-        if y + r + 1 < h:
-            k = (y + r + 1) % (2 * r + 2)
-            _row_sums(grey[y + r + 1], r, ring[k])
-            col += ring[k]
-        if y - r >= 0:
-            col -= ring[(y - r) % (2 * r + 2)]
+        add = y + r + 1 < h
+        sub = y - r >= 0
+        if add:
+            _row_sums(grey[y + r + 1], r, ring[(y + r + 1) % R])
+        ra = ring[(y + r + 1) % R]
+        rs = ring[(y - r) % R]
+        if add and sub:
+            for x in range(w):
+                col[x] += ra[x] - rs[x]
+        elif add:
+            for x in range(w):
+                col[x] += ra[x]
+        elif sub:
+            for x in range(w):
+                col[x] -= rs[x]
     # every column's last run ends at the frame's bottom
     last = dark[h - 1]
     for x in range(w):
-        cc0, cc1, cc2, cc3 = c1[x], c2[x], c3[x], c4[x]
-        cc4 = h - cstart[x]
-        cn[x] += 1
-        if cn[x] >= 5 and cfound[x] < limit:
-            t = _finder(cc0, cc1, cc2, cc3, cc4, tol1, tolc)
-            if t:
-                cols = _grow(cols, ncols)
-                cols[ncols, 0] = x
-                cols[ncols, 1] = 2 * (cstart[x] - cc3) - cc2
-                cols[ncols, 2] = t
-                cols[ncols, 3] = 1 - last[x]
-                ncols += 1
-                cfound[x] += 1
+        cols, ncols = _column_run(x, h, np.int64(last[x]), cs, limit, tol1, tolc, cols, ncols)
     return dark, rows[:nrows], _by_line(cols[:ncols], w)
 
 

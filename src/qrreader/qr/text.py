@@ -175,6 +175,12 @@ def payload(table, buf) -> bytes:
 
 def symbol_text(table, buf, data: bytes) -> str:
     """The symbol's text (the module docstring's rules); never raises: what converts nowhere is replaced."""
+    if not any(row[0] in (S.ECI, S.HANZI) for row in table):
+        try:                        # zbar.payload_text takes valid UTF-8 as it is, whatever ZBar made of it
+            text = data.decode("utf-8")
+            return text[1:] if text[:1] == "\ufeff" else text
+        except UnicodeDecodeError:
+            pass
     fnc1, ai = _fnc1(table)
     has_kanji = any(row[0] == S.KANJI for row in table)
     parts = [_indicator(ai).decode()] if fnc1 == "AIM" else []

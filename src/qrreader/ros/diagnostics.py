@@ -75,14 +75,15 @@ class Stats:
 
 
 def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, backend: str, requested: str,
-             device: str | None, input_topic: str, wanted: bool, camera_info: str, expected_type: str = "",
+             device: str | None, input_topic: str, device_requested: str = "", wanted: bool, camera_info: str, expected_type: str = "",
              topic_type: str = "", since_frame: float | None = None, frame_timeout: float = 0.0,
              max_rate: float = 0.0) -> Status:
     """Level, message and key/values for one diagnostics update.
 
     topic_type: the image topic's type at the master ("" unknown), ERROR when it is not expected_type;
     since_frame: seconds since the last frame (or since subscribing; None: not subscribed), WARN beyond
-    frame_timeout (> 0) while somebody listens (wanted)."""
+    frame_timeout (> 0) while somebody listens (wanted); device_requested: the ~device parameter (an OpenCL
+    device that does not open is a WARN: the node reads on the CPU)."""
     dt = now.t - start.t
     d = {k: getattr(now, k) - getattr(start, k) for k in COUNTERS + ("codes", "latency_sum", "latency_n",
                                                                       "decode_sum")}
@@ -119,8 +120,10 @@ def evaluate(now: Snapshot, start: Snapshot, history_max_latency: float, *, back
         return Status(ERROR, f"{input_topic} is {topic_type}, the node reads {expected_type} "
                              "(~image_transport / ~compressed)", values)
     problems = []
-    if backend == "numpy" and requested != "numpy":
-        problems.append("fell back to the NumPy backend (OpenCL unavailable)")
+    if device_requested and requested in ("auto", "opencl") and backend != "opencl":
+        problems.append(f"OpenCL device {device_requested!r} unavailable: reading on the {backend} backend")
+    elif backend == "numpy" and requested != "numpy":
+        problems.append("fell back to the NumPy backend (Numba missing, OpenCL unavailable)")
     if wanted and since_frame is not None and frame_timeout > 0 and since_frame > frame_timeout:
         problems.append(f"no frame on {input_topic} for {since_frame:.0f} s")
     if d["received"] >= MIN_FRAMES and d["dropped"] > MOST * d["received"]:

@@ -88,6 +88,8 @@ class QRReaderNode(Upkeep):
         p = self.params
         check_choices(p)
         self.reader = reader or make_reader(p)
+        # the compiled stages before the first frame (a cold cache: the first start after an install, ~25 s)
+        self.warm_up_s = qrreader.warm_up(self.reader)
         self._reader_lock = threading.Lock()      # decode and Reader rebuilds (dynamic_reconfigure)
         # workers 2..n: a Reader and a lock each (a Reader holds one frame's state); worker 0 uses self.reader
         self.extra_readers = [[make_reader(p), threading.Lock()] for _ in range(int(p["workers"]) - 1)]

@@ -47,17 +47,23 @@ TABLE = [
       "`thorough` (every pass)",
       rc=1, reader=True, choices=(("fast", "the first pass and a fitted window"), ("balanced", "no lost-finder search"),
                                   ("thorough", "every pass"))),
+    P("decoder", "grid", "detector", "-", "`grid`: each located code's sampled module grid read by the grid "
+      "decoder (Reed-Solomon decides), ZBar only on crops whose grids do not read; `zbar`: every rendering to ZBar "
+      "(the thesis's route)", rc=1, reader=True,
+      choices=(("grid", "the grid decoder, ZBar on crops its grids miss"), ("zbar", "ZBar on every rendering"))),
     P("deadline_ms", 100.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
       "long, and the frame is published with what it read (counted as cut short); 0 = none",
       rc=1, lo=0.0, hi=10000.0, reader=True, unset=0.0, omit_unset=True),
     P("track", True, "detector", "-", "read the previous frame's codes first at their corners (one ZBar call "
       "each while a code stays within its quiet zone; its corners then come from this frame's finder "
       "patterns); the whole frame is still scanned for new codes (qrreader.tracking)", rc=1, reader=True),
-    P("backend", "auto", "detector", "-", "`auto` (OpenCL when a device works, else NumPy), `opencl`, `numpy`",
-      rc=1, reader=True, choices=(("auto", "OpenCL when a device works, else NumPy"),
-                                  ("opencl", "OpenCL only (refused when unavailable)"), ("numpy", "NumPy (CPU)"))),
+    P("backend", "auto", "detector", "-", "`auto` (OpenCL on a GPU, else the compiled CPU backend), `cpu`, "
+      "`opencl`, `numpy`", rc=1, reader=True,
+      choices=(("auto", "OpenCL on a GPU (or the device named), else the compiled CPU backend"),
+               ("cpu", "compiled (Numba), on the thread that reads the frame"), ("opencl", "OpenCL only (refused when unavailable)"),
+               ("numpy", "the NumPy reference (slower)"))),
     P("device", "", "detector", "-", "OpenCL device: `gpu`, `cpu`, `P:D` indices or part of the device "
-      "name; empty: `$QRREADER_OPENCL_DEVICE`, else the first GPU, else the first device",
+      "name (`auto` then uses it); empty: `$QRREADER_OPENCL_DEVICE`, else the first GPU",
       rc=1, reader=True, unset=""),
     P("window", 0, "detector", "pixels, odd", "adaptive-threshold window side (an even value is raised by "
       "one); 0 = chosen from the image size", rc=1, lo=0, hi=255, reader=True, unset=0),

@@ -86,6 +86,7 @@ class Upkeep:
         status = diagnostics.evaluate(
             now, start, lat_max, backend=reader.backend_name,
             requested=getattr(reader, "requested_backend", self.params["backend"]), device=reader.device_name,
+            device_requested=self.params.get("device", ""),
             input_topic=self.input_topic, wanted=self.wanted(), camera_info=self.camera_info_state(),
             expected_type=self._msg_type._type, topic_type=self.input_topic_type(),
             since_frame=mono - self.last_frame if self.sub is not None else None,
