@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from . import rings
 from .finders import FinderPatterns, chord_module
 from .geometry import intersect
 from .grouping import Triplet
@@ -122,83 +123,27 @@ def _outer_corner(dark, centre, estimate, pol) -> np.ndarray:
 
 
 _RUNS_DISAGREE = 1.2    # leg counts from the runs this far apart: count them on the finders' chords
-_RING_STEPS = np.linspace(2.6, 3.4, 9)    # modules out from the centre where the ring's seed is looked for
-_DIAG = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
-_NO_PIXEL = np.iinfo(np.int64).max
 
 
 def ring_corners(dark, centre, m, uh, vh, pol, check_only=False):
     """Outer corners of a finder pattern from its dark ring: the ring's pixels (one connected component,
     found from the centre along the code's u axis, 2.5..3.5 modules out) that reach furthest along the
     four diagonals (-u-v, +u-v, +u+v, -u+v). Perspective keeps these extremes at the corners where a
-    ray from the centre would exit the ring's side. None when the ring is not a clean component
-    (check_only: True when it is, and nothing else computed)."""
-    h, w = dark.shape
-    r = int(np.ceil(6 * m)) + 2
-    x0, y0 = max(int(centre[0]) - r, 0), max(int(centre[1]) - r, 0)
-    x1, y1 = min(int(centre[0]) + r + 1, w), min(int(centre[1]) + r + 1, h)
-    if x1 - x0 < 5 or y1 - y0 < 5:
+    ray from the centre would exit the ring's side; then a straight line through the ring's outer boundary along
+    each side (its middle part, between the rough corners), the corners where adjacent sides meet: sub-pixel, and
+    true to the finder's own edges under perspective and rotation (rings.py, compiled). None when the ring is not a
+    clean component (check_only: True when it is, and nothing else computed); (corners, None) when the sides
+    could not be fitted; else (corners, sides: (point, direction) each, top, right, bottom, left)."""
+    status, corners, sides = rings.ring(dark, float(centre[0]), float(centre[1]), float(m), float(uh[0]),
+                                        float(uh[1]), float(vh[0]), float(vh[1]), int(pol), bool(check_only))
+    if status == rings.NONE:
         return None
-    roi = np.ascontiguousarray(dark[y0:y1, x0:x1] ^ pol)
-    p = centre[None, :] + (_RING_STEPS * m)[:, None] * uh[None, :]
-    ix, iy = np.rint(p[:, 0]).astype(np.int64) - x0, np.rint(p[:, 1]).astype(np.int64) - y0
-    ok = (ix >= 0) & (ix < roi.shape[1]) & (iy >= 0) & (iy < roi.shape[0])
-    ok[ok] = roi[iy[ok], ix[ok]] != 0
-    if not ok.any():
-        return None
-    k = int(np.argmax(ok))
-    # the seed's 8-connected component, its area and bounding box: a flood fill visits the ring's ~24
-    # modules^2, a labelling of the whole window its ~150 (the same component: test_corners.py)
-    filled = np.zeros((roi.shape[0] + 2, roi.shape[1] + 2), np.uint8)
-    area, _, _, (left, top, bw, bh) = cv2.floodFill(roi, filled, (int(ix[k]), int(iy[k])), 1, 0, 0,
-                                                    8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
-    if not (8 * m * m <= area <= 45 * m * m):     # the ring is 24 modules^2
-        return None
-    if left == 0 or top == 0 or left + bw == roi.shape[1] or top + bh == roi.shape[0]:
-        if not (x0 == 0 or y0 == 0 or x1 == w or y1 == h):
-            return None                              # runs out of the window: merged with other dark
-    if check_only:
+    if status == rings.CLEAN:
         return True
-    contours, _ = cv2.findContours(np.ascontiguousarray(filled[1:-1, 1:-1]), cv2.RETR_EXTERNAL,
-                                   cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        return None
-    c = max(contours, key=len).reshape(-1, 2)
-    # the pixels reaching furthest along a direction lie on the outer boundary: the contour's pixels
-    # suffice; ties go to the first in raster order, as over all pixels
-    pts = c + np.array([x0 + 0.5, y0 + 0.5])
-    raster = c[:, 1].astype(np.int64) * roi.shape[1] + c[:, 0]
-    dirs = _DIAG[:, 0:1] * uh[None, :] + _DIAG[:, 1:2] * vh[None, :]          # (4, 2)
-    proj = pts[:, 0:1] * dirs[None, :, 0] + pts[:, 1:2] * dirs[None, :, 1]   # (n, 4)
-    k = np.argmin(np.where(proj == proj.max(axis=0), raster[:, None], _NO_PIXEL), axis=0)
-    rough = pts[k] + 0.5 * np.sign(dirs)     # the extreme pixel's centre is half a pixel inside
-    # refine: a straight line through the ring's outer boundary along each side (its middle part, between
-    # the rough corners); the corners are where adjacent sides meet: sub-pixel, and true to the finder's
-    # own edges under perspective and rotation
-    seg = rough[[1, 2, 3, 0]] - rough                 # top (TL-TR), right (TR-BR), bottom (BR-BL), left
-    length = np.hypot(seg[:, 0], seg[:, 1])
-    if length.min() < 3:
-        return list(rough), None
-    tan = seg / length[:, None]
-    nrm = tan[:, ::-1] * np.array([1.0, -1.0])       # (tan_y, -tan_x): outward for the clockwise order TL, TR, BR, BL
-    rel = pts[None, :, :] - rough[:, None, :]          # (4, n, 2)
-    t = np.matmul(rel, tan[:, :, None])[..., 0]
-    dist = np.abs(np.matmul(rel, nrm[:, :, None])[..., 0])
-    sel = (t >= 0.2 * length[:, None]) & (t <= 0.8 * length[:, None]) & (dist <= max(1.5, 0.35 * m))
-    if sel.sum(axis=1).min() < 3:
-        return list(rough), None
-    pts32 = pts.astype(np.float32)
-    sides = []
-    for k in range(4):
-        vx, vy, px, py = cv2.fitLine(pts32[sel[k]], cv2.DIST_L2, 0, 0.01, 0.01).ravel()
-        # boundary pixel centres lie half a pixel inside the edge
-        sides.append((np.array([px, py], np.float64) + 0.5 * nrm[k], np.array([vx, vy], np.float64)))
-    rough = list(rough)
-    out = [intersect(*sides[3], *sides[0]), intersect(*sides[0], *sides[1]),
-           intersect(*sides[1], *sides[2]), intersect(*sides[2], *sides[3])]
-    if any(o is None or np.hypot(*(o - r)) > max(2.0, 0.7 * m) for o, r in zip(out, rough)):
-        return rough, None
-    return out, sides
+    out = list(corners)
+    if status == rings.ROUGH:
+        return out, None
+    return out, [(sides[k, :2].copy(), sides[k, 2:].copy()) for k in range(4)]
 
 
 def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):

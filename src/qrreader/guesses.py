@@ -47,13 +47,33 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
     likely: a code is likely here (a small one, or one whose timing patterns counted its size), so the
     sharpened crop is worth its ZBar call too, where the frame's options ask for it. The bent grid, last,
     is gated by its own fit to the code's patterns (bent_grid.MIN_FIT)."""
-    if frame.decoder == "zbar":
+    zbar = frame.decoder == "zbar"
+    aligned = []            # the alignment pattern's quad, once looked for
+
+    def alignment():
+        if not aligned:
+            aq = alignment_quad(frame.grey, quad, centres) if 25 <= quad.size <= 177 else None
+            if aq is not None:
+                frame.candidates.append(aq)
+            aligned.append(aq)
+        return aligned[0]
+
+    if zbar:
         first = ("crop",) if crops_only else ("crop", "grid", "binarized", "plaingrid")
     else:
         # the grids cost no ZBar call; a large uncounted quad (texture, mostly) gets the plain one only
-        first = ("plaingrid", "crop") if crops_only else ("plaingrid", "grid") + (("sharpgrid",) if quad.size <= _SHARP_SIZE else ()) + ("crop", "binarized")
+        first = ("plaingrid",) if crops_only else ("plaingrid", "aligned", "grid") + (
+            ("sharpgrid",) if quad.size <= _SHARP_SIZE else ()) + ("crop", "binarized")
     for how in first:
+        if how == "aligned":
+            # the homography through the finder and alignment centres, sampled plain: it reads 2 of 3 of the grids
+            # that the registration reads after the plain one failed, at a tenth of its cost (docs/tuning.md)
+            if alignment() is not None:
+                yield alignment(), "plaingrid"
+            continue
         yield quad, how
+    if crops_only and not zbar:
+        yield quad, "crop"
     if likely and frame.sharpened and not crops_only:
         yield quad, "sharpened"       # blurred codes (bench/hardcases.py blur bins; docs/tuning.md)
     # the fourth corner can be misled by perspective or clutter beside the code: other guesses, the first
@@ -64,16 +84,15 @@ def guesses(frame: Frame, quad: Quad, centres: np.ndarray, crops_only: bool, lik
         grid = k == 0 or q.size < 25
         if crops_only:
             hows = ("crop",)
-        elif frame.decoder == "zbar":
+        elif zbar:
             hows = ("crop", "grid", "binarized") if grid else ("crop", "binarized")
         else:
             hows = ("grid", "crop", "binarized") if grid else ("crop", "binarized")
         for how in hows:
             yield q, how
-    aq = alignment_quad(frame.grey, quad, centres) if 25 <= quad.size <= 177 else None
+    aq = alignment()
     if aq is not None:
-        frame.candidates.append(aq)
-        for how in ("grid",) if crops_only else ("crop", "grid") if frame.decoder == "zbar" else ("grid", "crop"):
+        for how in ("grid",) if crops_only else ("crop", "grid") if zbar else ("grid", "crop"):
             yield aq, how
     if frame.bent:
         # curved codes (bench/hardcases.py cylinder bins; docs/tuning.md), large uncounted ones too: curvature

@@ -17,7 +17,7 @@ def test_yaml_holds_exactly_the_node_defaults():
 
 def test_node_defaults_are_the_table():
     assert node.DEFAULTS == {p.name: p.default for p in params.TABLE if p.node}
-    assert node.DETECTOR == ("effort", "deadline_ms", "track", "backend", "device", "window", "C")
+    assert node.DETECTOR == ("effort", "decoder", "deadline_ms", "track", "backend", "device", "window", "C")
 
 
 def test_yaml_file_is_the_generated_one():
@@ -47,8 +47,8 @@ def test_dynamic_reconfigure_config_is_built_from_the_table():
 
 def test_reader_keywords_and_choices():
     kw = params.reader_kwargs(dict(node.DEFAULTS, window=41, device=""))
-    assert kw == {"effort": "balanced", "deadline_ms": 100.0, "track": True, "backend": "auto", "device": None,
-                  "window": 41, "C": 10}
+    assert kw == {"effort": "balanced", "decoder": "grid", "deadline_ms": 100.0, "track": True, "backend": "auto",
+                  "device": None, "window": 41, "C": 10}
     assert "deadline_ms" not in params.reader_kwargs(dict(node.DEFAULTS, deadline_ms=0.0))   # 0: none
     params.check_choices(node.DEFAULTS)
     import pytest

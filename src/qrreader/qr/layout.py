@@ -79,21 +79,16 @@ def reserved(size: int) -> np.ndarray:
 def data_order(size: int) -> np.ndarray:
     """Flat indices (row * size + column) of the data modules in the order their bits are read: two-module
     columns from the right, upwards and downwards in turn, the vertical timing column skipped (ISO 18004 7.7.3)."""
-    free = ~reserved(size)
-    out = []
-    up = True
-    j = size - 1
-    while j > 0:
-        if j == 6:
-            j -= 1
-        rows = range(size - 1, -1, -1) if up else range(size)
-        for i in rows:
-            for c in (j, j - 1):
-                if free[i, c]:
-                    out.append(i * size + c)
-        up = not up
-        j -= 2
-    a = np.array(out, np.int32)
+    right = np.arange(size - 1, 0, -2)
+    right[right <= 6] -= 1                        # left of the timing column the pairs move one column over
+    rows = np.arange(size)
+    up = (np.arange(len(right)) % 2 == 0)[:, None]
+    i = np.where(up, rows[::-1][None, :], rows[None, :])          # (pairs, size): the rows of each pair in order
+    cols = np.stack([right, right - 1], axis=1)                    # (pairs, 2)
+    ii = np.repeat(i[:, :, None], 2, axis=2)                       # (pairs, size, 2)
+    jj = np.repeat(cols[:, None, :], size, axis=1)
+    flat = (ii * size + jj).ravel()
+    a = flat[~reserved(size).ravel()[flat]].astype(np.int32)
     a.flags.writeable = False
     return a
 
