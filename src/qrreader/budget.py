@@ -21,9 +21,11 @@ class ZBarBudget:
     """Counts a frame's ZBar work; `allow()` before each call says whether it may be made. With a deadline
     (time.perf_counter() seconds) no call starts past it, and one that runs past it is abandoned (zbar.ZBar)."""
 
-    def __init__(self, calls: int, pixels: int, deadline: float | None = None):
+    def __init__(self, calls: int, pixels: int, deadline: float | None = None, seconds: float | None = None):
         self.calls, self.pixels = calls, pixels      # the first pass's share (options.zbar_budget / zbar_pixels)
         self.deadline = deadline
+        self.seconds = seconds                       # ZBar time a frame (options.zbar_ms; None: no bound)
+        self.used_s = 0.0
         self.cut_short = False                       # a step was refused because of the deadline
         self.used_calls = self.used_px = 0           # the frame's, so far
         self.exempt_calls = self.exempt_px = 0
@@ -42,6 +44,9 @@ class ZBarBudget:
         if self.past_deadline():
             self.spent = True
             return False
+        if self.seconds is not None and self.used_s >= self.seconds:
+            self.spent = True          # a textured frame's crops take up to 0.35 s of ZBar each (docs/tuning.md)
+            return False
         calls, px, calls0, px0, codes0 = self._pass
         new = codes - codes0
         over = (self.used_calls - calls0 >= calls + CALLS_PER_CODE * new
@@ -58,6 +63,10 @@ class ZBarBudget:
         self.used_px += crop_px
         return True
 
+    def spend(self, seconds: float) -> None:
+        """A ZBar call took this long (or was abandoned after it)."""
+        self.used_s += seconds
+
     def past_deadline(self) -> bool:
         """Whether the deadline has passed (and so the frame is cut short): no new pass or candidate starts."""
         if self.deadline is not None and time.perf_counter() > self.deadline:
@@ -65,5 +74,14 @@ class ZBarBudget:
         return self.cut_short
 
     def remaining(self):
-        """Seconds left before the deadline (None without one): how long a ZBar call may run."""
+        """Seconds left before the deadline (None without one)."""
         return None if self.deadline is None else max(self.deadline - time.perf_counter(), 0.0)
+
+    def remaining_zbar(self):
+        """How long a ZBar call may run: to the deadline or to the end of the frame's ZBar time, whichever is
+        sooner (None: no bound). One texture crop took 0.46 s of ZBar (falsepositives-2/01, docs/tuning.md)."""
+        left = self.remaining()
+        if self.seconds is not None:
+            zb = max(self.seconds - self.used_s, 0.0)
+            left = zb if left is None else min(left, zb)
+        return left

@@ -10,6 +10,8 @@ that reads, so the later guesses cost nothing then. With ReaderOptions.decoder="
 """
 from __future__ import annotations
 
+import time
+
 import cv2
 import numpy as np
 
@@ -168,6 +170,8 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         if got is None:
             return None
         return read[-1] if read and read[-1] is not None else read_modules(frame, quad, *got, grey=grey)
+    if frame.zbar is None:
+        return None     # no ZBar here (reader._zbar): the grids only
     try:
         crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=stop, deblur=frame.deblur)
     except cv2.error:
@@ -176,11 +180,16 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
         return None     # a bent grid that the code's patterns do not fit, or a grid the deadline ended
     if not frame.budget.allow(crop.size, exempt, len(frame.found)):
         return None
+    t0 = time.perf_counter()
     try:
-        res = frame.zbar.read(crop, timeout=frame.budget.remaining())
+        res = frame.zbar.read(crop, timeout=frame.budget.remaining_zbar())
     except TimeoutError:
-        frame.budget.cut_short = frame.budget.spent = True   # ZBar goes on in the background; the frame ends
+        # ZBar goes on in the background; no more ZBar this frame (cut short when the deadline was the bound)
+        frame.budget.spent = True
+        frame.budget.past_deadline()
         return None
+    finally:
+        frame.budget.spend(time.perf_counter() - t0)
     if res is None:
         return None
     text, data, points = res

@@ -80,6 +80,7 @@ class ReaderOptions:
     # --- ZBar budget (budget.py)
     zbar_budget: int = 60                 # ZBar calls per pass (+6 per code read; extra passes half, the frame 1.5x)
     zbar_pixels: int = 4_000_000          # crop pixels per pass, shared out like the calls
+    zbar_ms: Optional[float] = 250.0      # ZBar time a frame: no call starts after this much (texture); None: no bound
 
     @classmethod
     def preset(cls, effort: str, **overrides) -> "ReaderOptions":
@@ -91,6 +92,8 @@ class ReaderOptions:
     def __post_init__(self):
         if self.effort not in EFFORTS:
             raise ValueError(f"effort must be one of {', '.join(EFFORTS)}, got {self.effort!r}")
+        if self.zbar_ms is not None and not self.zbar_ms > 0:
+            raise ValueError(f"zbar_ms must be > 0 (or None for no bound), got {self.zbar_ms!r}")
         if self.deadline_ms is not None and not self.deadline_ms > 0:
             raise ValueError(f"deadline_ms must be > 0 (or None for none), got {self.deadline_ms!r}")
         if self.decoder not in DECODERS:

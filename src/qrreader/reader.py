@@ -13,9 +13,10 @@ from typing import List, Optional
 import cv2
 import numpy as np
 
-from .backends import open_backend
+from .backends import log, open_backend
 from .budget import ZBarBudget
 from .corners import Quad
+from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .frame import Frame, PassState, covered
 from .geometry import inside
@@ -47,7 +48,7 @@ class Reader:
         self.options = (options or ReaderOptions()).replace(**overrides)
         self.requested_backend = self.options.backend
         self._backend = open_backend(self.options.backend, self.options.device)
-        self._zbar = ZBar()
+        self._zbar = _zbar(self.options.decoder)
         self._lock = threading.Lock()   # ZBar scanners and device buffers are per reader, not thread-safe
         self.last_stats = FrameStats()
         self.last_candidates: list = []
@@ -92,7 +93,8 @@ class Reader:
         o = self.options
         grey = stretch_contrast(grey)
         deadline = None if o.deadline_ms is None else t0 + 1e-3 * o.deadline_ms
-        frame = Frame(grey, self._zbar, ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline), sharpened=o.sharpened_guess,
+        budget = ZBarBudget(o.zbar_budget, o.zbar_pixels, deadline, None if o.zbar_ms is None else 1e-3 * o.zbar_ms)
+        frame = Frame(grey, self._zbar, budget, sharpened=o.sharpened_guess,
                       bent=o.bent_grid, deblur=o.deblurred_grid, decoder=o.decoder)
         window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
@@ -269,6 +271,23 @@ class Reader:
                 continue
             found.append(code)
             ps.cover(code)
+
+
+_zbar_warned = []
+
+
+def _zbar(decoder: str):
+    """A ZBar for the crops; without pyzbar or libzbar the grid decoder still reads the grids (one warning a
+    process), decoder="zbar" cannot: BackendError saying what to install."""
+    try:
+        return ZBar()
+    except BackendError as exc:
+        if decoder == "zbar":
+            raise
+        if not _zbar_warned:
+            _zbar_warned.append(True)
+            log.warning("qrreader: %s; module grids are read, crops are not read", exc)
+        return None
 
 
 def _pass_pixels(p: Pass, shape) -> float:

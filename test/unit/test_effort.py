@@ -111,3 +111,19 @@ def test_a_pass_is_costed_by_the_pixels_it_thresholds():
     assert _pass_pixels(Pass(0.5, 41, 10, "twice"), (480, 640)) == 960 * 1280
     assert _pass_pixels(Pass(1, 41, 10, "boxes", region=((0, 0, 128, 256), (512, 0, 640, 128))), (480, 640)) == \
         128 * 256 + 128 * 128
+
+
+def test_zbar_time_a_frame_is_bounded():
+    """ReaderOptions.zbar_ms: no ZBar call starts once a frame has spent it, and the one running is given only
+    what is left (one texture crop took 0.46 s of ZBar: falsepositives-2/01); None: no bound."""
+    from qrreader.budget import ZBarBudget
+    b = ZBarBudget(60, 4_000_000, None, 0.25)
+    assert b.allow(1000, False, 0) and abs(b.remaining_zbar() - 0.25) < 1e-9
+    b.spend(0.2)
+    assert abs(b.remaining_zbar() - 0.05) < 1e-9 and b.allow(1000, False, 0)
+    b.spend(0.06)
+    assert not b.allow(1000, True, 0) and b.spent and b.remaining_zbar() == 0.0 and not b.cut_short
+    assert ZBarBudget(60, 4_000_000, None, None).remaining_zbar() is None
+    assert ReaderOptions().zbar_ms == 250.0 and ReaderOptions(zbar_ms=None).zbar_ms is None
+    with pytest.raises(ValueError, match="zbar_ms"):
+        ReaderOptions(zbar_ms=0)

@@ -1,5 +1,7 @@
 """A missing ZBar names what to install, apt and pip, for the part that is really missing (issue 16: the
-node said "apt install libzbar0" with libzbar0 installed and the Python package pyzbar missing)."""
+node said "apt install libzbar0" with libzbar0 installed and the Python package pyzbar missing). The grid
+decoder needs no ZBar: without it the reader warns once and reads the grids (crops are ZBar's);
+decoder="zbar" cannot do without it and raises."""
 import subprocess
 import sys
 
@@ -9,21 +11,27 @@ import qrreader
 from qrreader.zbar import missing_hint
 
 PROBE = r"""
-import sys, ctypes.util
+import sys, ctypes.util, logging
+logging.basicConfig(level=logging.WARNING, format="WARN %(message)s", stream=sys.stdout)
 {prelude}
 import qrreader
 try:
-    qrreader.Reader(backend="numpy")
+    qrreader.Reader(backend="numpy", decoder="zbar")
 except qrreader.BackendError as e:
     print("ERROR", e)
 else:
     print("NO ERROR")
+sys.path.insert(0, {unit!r})
+from conftest import render
+r = qrreader.Reader(backend="numpy")
+print("READ", [c.text for c in r.decode(render("no zbar needed", scale=4))])
 """
 
 
 def probe(prelude):
-    p = subprocess.run([sys.executable, "-c", PROBE.format(prelude=prelude)], capture_output=True, text=True,
-                       timeout=120)
+    from pathlib import Path
+    code = PROBE.format(prelude=prelude, unit=str(Path(__file__).parent))
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     return p.stdout
 
@@ -33,6 +41,8 @@ def test_pyzbar_missing_names_the_python_package_for_apt_and_pip():
     assert out.startswith("ERROR ZBar is not available")
     assert "apt install python3-pyzbar" in out and "pip install pyzbar" in out
     assert "libzbar0" not in out
+    # the grid decoder reads without it, after one warning
+    assert "READ ['no zbar needed']" in out and out.count("WARN") == 1 and "crops are not read" in out
 
 
 def test_libzbar_missing_names_the_library():
@@ -43,7 +53,7 @@ def test_libzbar_missing_names_the_library():
 
 
 def test_with_both_present_there_is_no_error():
-    assert probe("") == "NO ERROR\n"
+    assert probe("") == "NO ERROR\nREAD ['no zbar needed']\n"
 
 
 @pytest.mark.parametrize("exc, want", [
