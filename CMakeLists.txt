@@ -22,7 +22,8 @@ catkin_package(CATKIN_DEPENDS dynamic_reconfigure geometry_msgs message_runtime 
 
 # Devel-space relays and installed copies carry the configured interpreter (the .venv's), not
 # whatever python3 comes first on PATH.
-catkin_install_python(PROGRAMS scripts/barcode_reader_node scripts/qrreader_node scripts/qrreader_print
+catkin_install_python(PROGRAMS scripts/barcode_reader_node scripts/qrreader_node scripts/qrreader_print scripts/qrreader
+  scripts/qrreader_make_bag
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

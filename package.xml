@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <package format="3">
   <name>qrreader</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Finds and reads QR codes in camera frames (OpenCL line scan, ZBar decoding) and publishes them as
     qrreader/QRCodeArray: text, exact payload bytes and the four corners of every code.

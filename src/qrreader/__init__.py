@@ -14,4 +14,4 @@ from .warmup import warm_up
 
 __all__ = ["Reader", "decode", "warm_up", "QRCode", "QRReaderError", "ImageFormatError", "BackendError",
            "GridDecodeError"]
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -44,7 +44,13 @@ def warm_up(reader=None) -> float:
     t0 = time.perf_counter()
     reader = reader or Reader()
     m = symbol()
-    codes = reader.decode(picture(m))
+    # without the reader's deadline (a cold cache compiles for seconds inside this decode) and outside its stream
+    saved = reader.options
+    reader.options = saved.replace(deadline_ms=None, track=False)
+    try:
+        codes = reader.decode(picture(m))
+    finally:
+        reader.options = saved
     if [c.text for c in codes] != [_TEXT]:
         raise RuntimeError(f"qrreader could not read its warm-up code (got {[c.text for c in codes]})")
     damaged = m.copy()

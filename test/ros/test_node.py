@@ -257,3 +257,19 @@ def test_unusable_backend_stops_the_node_with_a_message(ros_node, tmp_path):
                            "_device:=no-such-opencl-device"], capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
     assert "qrreader:" in proc.stderr + proc.stdout and "no-such-opencl-device" in proc.stderr + proc.stdout
+
+
+def test_the_command_line_tools_run_from_the_workspace(tmp_path):
+    """rosrun qrreader qrreader and qrreader_make_bag: the CLI and the bag tool where the user's workspace puts
+    them (catkin_install_python's relays carry the set-up's interpreter)."""
+    grey, _, _ = code_frame("from rosrun")
+    png = tmp_path / "code.png"
+    cv2.imwrite(str(png), grey)
+    proc = subprocess.run(["rosrun", "qrreader", "qrreader", "--effort", "fast", str(png)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "'from rosrun'" in proc.stdout
+    bag = tmp_path / "one.bag"
+    proc = subprocess.run(["rosrun", "qrreader", "qrreader_make_bag", str(png), "-o", str(bag)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0 and bag.stat().st_size > 0, proc.stderr[-2000:]

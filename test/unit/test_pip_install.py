@@ -4,6 +4,7 @@ dependencies into a fresh venv (no system site-packages, nothing of the .venv), 
 reader reads the zxing test images as this checkout does."""
 import json
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -24,8 +25,14 @@ def run(cmd, **kw):
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("pip")
+    src = tmp / "src"           # what a clone holds, so that no build/ of an earlier build goes into the wheel
+    files = run(["git", "-C", str(ROOT), "ls-files", "--cached", "--others", "--exclude-standard"]).splitlines()
+    for f in files:
+        if (ROOT / f).is_file():
+            (src / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / f, src / f)
     run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp / "dist"),
-         str(ROOT)])
+         str(src)])
     wheel = next((tmp / "dist").glob("qrreader-*.whl"))
     env_dir = tmp / "venv"
     venv.EnvBuilder(with_pip=True, system_site_packages=False).create(env_dir)

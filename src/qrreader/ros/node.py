@@ -89,7 +89,11 @@ class QRReaderNode(Upkeep):
         check_choices(p)
         self.reader = reader or make_reader(p)
         # the compiled stages before the first frame (a cold cache: the first start after an install, ~25 s)
-        self.warm_up_s = qrreader.warm_up(self.reader)
+        try:
+            self.warm_up_s = qrreader.warm_up(self.reader)
+        except Exception as exc:  # noqa: BLE001 - a reader that cannot read its warm-up code still starts
+            self.warm_up_s = None
+            rospy.logwarn("qrreader: the warm-up failed (%s); the first frames may be slow", exc)
         self._reader_lock = threading.Lock()      # decode and Reader rebuilds (dynamic_reconfigure)
         # workers 2..n: a Reader and a lock each (a Reader holds one frame's state); worker 0 uses self.reader
         self.extra_readers = [[make_reader(p), threading.Lock()] for _ in range(int(p["workers"]) - 1)]
