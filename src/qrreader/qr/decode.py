@@ -6,6 +6,7 @@ its correction capacity, so texture and codes damaged past their level are refus
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Optional, Tuple
 
 import numpy as np
@@ -46,8 +47,16 @@ class Decoded:
     structured_append: Optional[StructuredAppend] = None
     fnc1: Optional[str] = None    # "GS1" or "AIM" when the symbol says so
     eci: Optional[int] = None     # the first ECI designator, if any
-    modules: Optional[np.ndarray] = field(default=None, compare=False, repr=False)   # the symbol as encoded (size x size
-                                                                                    # bool, the grid's orientation)
+    stream: Optional[np.ndarray] = field(default=None, compare=False, repr=False)    # the corrected codewords, in order
+
+    @cached_property
+    def modules(self) -> np.ndarray:
+        """The symbol as encoded (size x size bool, in the orientation of the grid that was read): what the grid
+        should have been, for fitting its corners to everything read (guesses.read_modules)."""
+        size = 17 + 4 * self.version
+        s = _SIZES.get(size) or _SIZES.setdefault(size, _Size(size))
+        m = symbol(size, self.level, self.mask, self.stream, s)
+        return m.T if self.mirrored else m
 
 
 @njit
@@ -131,9 +140,7 @@ def read_grid(dark: np.ndarray, erased: Optional[np.ndarray] = None, mirrored: b
     fnc1 = next(("GS1" if mode == segments.FNC1_FIRST else "AIM" for mode, _, _, _ in table
                  if mode in (segments.FNC1_FIRST, segments.FNC1_SECOND)), None)
     eci = next((val for mode, _, _, val in table if mode == segments.ECI), None)
-    modules = symbol(size, level, mask, cw[b.order], s)
-    return Decoded(raw, symbol_text(table, buf, raw), v, level, mask, n, mirrored, sa, fnc1, eci,
-                   modules.T if mirrored else modules), ""
+    return Decoded(raw, symbol_text(table, buf, raw), v, level, mask, n, mirrored, sa, fnc1, eci, cw[b.order]), ""
 
 
 def symbol(size: int, level: str, mask: int, stream: np.ndarray, s: "_Size") -> np.ndarray:
