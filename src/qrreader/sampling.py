@@ -193,6 +193,17 @@ def decide(v, inverted, out):
 
 
 @njit
+def _agreement(dark, mask, fdark):
+    """Modules of mask where dark is fdark."""
+    s = 0
+    for i in range(dark.shape[0]):
+        for j in range(dark.shape[1]):
+            if mask[i, j] and dark[i, j] == fdark[i, j]:
+                s += 1
+    return s
+
+
+@njit
 def decide_best(vals, inverted, mask, fdark, deblur):
     """(dark, score) of rectify.best_dark from samples vals (int32 n x n): the plain decision, and where deblur
     the deblurred one (8 v - the 4 neighbours, in quarters: blur_deconvolve exactly), whichever agrees with
@@ -201,11 +212,7 @@ def decide_best(vals, inverted, mask, fdark, deblur):
     v = vals.astype(np.int64)
     plain = np.empty((n, n), np.bool_)
     decide(v, inverted, plain)
-    s0 = 0
-    for i in range(n):
-        for j in range(n):
-            if mask[i, j] and plain[i, j] == fdark[i, j]:
-                s0 += 1
+    s0 = _agreement(plain, mask, fdark)
     if not deblur:
         return plain, s0
     d = np.empty_like(v)
@@ -215,11 +222,7 @@ def decide_best(vals, inverted, mask, fdark, deblur):
                        - v[i, min(j + 1, n - 1)])
     sharp = np.empty((n, n), np.bool_)
     decide(d, inverted, sharp)
-    s1 = 0
-    for i in range(n):
-        for j in range(n):
-            if mask[i, j] and sharp[i, j] == fdark[i, j]:
-                s1 += 1
+    s1 = _agreement(sharp, mask, fdark)
     return (sharp, s1) if s1 > s0 else (plain, s0)
 
 

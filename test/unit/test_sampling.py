@@ -21,6 +21,15 @@ def random_case(rng):
     return grey, corners.astype(np.float32), size
 
 
+def opencv_centres(corners, size):
+    """(homography, module centres (size, size, 2)) as the OpenCV implementation computed them."""
+    src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
+    h = cv2.getPerspectiveTransform(src, corners)
+    c = np.arange(size, dtype=np.float32) + 0.5
+    mx, my = np.meshgrid(c, c)
+    return h, cv2.perspectiveTransform(np.stack([mx, my], -1).reshape(-1, 1, 2), h).reshape(size, size, 2)
+
+
 def test_the_homography_is_getperspectivetransforms():
     rng = np.random.default_rng(1)
     for _ in range(2000):
@@ -33,11 +42,7 @@ def test_samples_are_perspectivetransform_then_remap():
     rng = np.random.default_rng(2)
     for _ in range(60):
         grey, corners, size = random_case(rng)
-        src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
-        h = cv2.getPerspectiveTransform(src, corners)
-        c = np.arange(size, dtype=np.float32) + 0.5
-        mx, my = np.meshgrid(c, c)
-        pts = cv2.perspectiveTransform(np.stack([mx, my], -1).reshape(-1, 1, 2), h).reshape(size, size, 2)
+        h, pts = opencv_centres(corners, size)
         ref = cv2.remap(grey, pts, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         assert np.array_equal(sampling.grid_samples(grey, h, size), ref)
         assert np.array_equal(sampling.samples_at(grey, pts), ref)
@@ -66,11 +71,7 @@ def test_the_decisions_are_the_opencv_ones():
     rng = np.random.default_rng(5)
     for _ in range(120):
         grey, corners, size = random_case(rng)
-        src = np.array([[0, 0], [size, 0], [size, size], [0, size]], np.float32)
-        h = cv2.getPerspectiveTransform(src, corners)
-        c = np.arange(size, dtype=np.float32) + 0.5
-        mx, my = np.meshgrid(c, c)
-        pts = cv2.perspectiveTransform(np.stack([mx, my], -1).reshape(-1, 1, 2), h).reshape(size, size, 2)
+        h, pts = opencv_centres(corners, size)
         mask, fdark = function_patterns(size)
         for inverted in (False, True):
             for deblur in (False, True):

@@ -21,8 +21,7 @@ except qrreader.BackendError as e:
     print("ERROR", e)
 else:
     print("NO ERROR")
-sys.path.insert(0, {unit!r})
-from conftest import render
+from conftest import render   # test/unit/conftest.py: the probe runs in test/unit, whose folder is on sys.path
 r = qrreader.Reader(backend="numpy")
 print("READ", [c.text for c in r.decode(render("no zbar needed", scale=4))])
 """
@@ -30,8 +29,8 @@ print("READ", [c.text for c in r.decode(render("no zbar needed", scale=4))])
 
 def probe(prelude):
     from pathlib import Path
-    code = PROBE.format(prelude=prelude, unit=str(Path(__file__).parent))
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-c", PROBE.format(prelude=prelude)], capture_output=True, text=True,
+                       timeout=120, cwd=Path(__file__).parent)
     assert p.returncode == 0, p.stderr
     return p.stdout
 
