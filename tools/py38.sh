@@ -44,6 +44,7 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
 fi
 .venv38/bin/python -c 'import sys; print("Python", sys.version.split()[0])'
 # Deselected: the bench's zxingcpp-fast peer passes try_invert, a keyword of zxing-cpp 3.x, which needs
-# Python 3.9; 3.8 gets zxing-cpp 2.3 (a bench peer, not the library).
+# Python 3.9; 3.8 gets zxing-cpp 2.3 (a bench peer, not the library). The pip test builds the same wheel as on
+# 3.11 and compiles every Numba function again in a fresh venv (6 min here): once per CI is enough.
 exec .venv38/bin/python -m pytest -q -p no:cacheprovider test/unit \
-  --deselect test/unit/test_bench_front.py::test_front_end_to_end
+  --deselect test/unit/test_bench_front.py::test_front_end_to_end --ignore test/unit/test_pip_install.py

@@ -31,12 +31,14 @@ def installed(tmp_path_factory):
         if (ROOT / f).is_file():
             (src / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / f, src / f)
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp / "dist"),
-         str(src)])
-    wheel = next((tmp / "dist").glob("qrreader-*.whl"))
     env_dir = tmp / "venv"
     venv.EnvBuilder(with_pip=True, system_site_packages=False).create(env_dir)
     py = env_dir / "bin" / "python"
+    # the wheel built in that venv with its own setuptools and wheel (an interpreter's bundled setuptools may lack
+    # bdist_wheel: Python 3.8's), as a user's `pip wheel .` would
+    run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "setuptools>=61", "wheel"])
+    run([str(py), "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp / "dist"), str(src)])
+    wheel = next((tmp / "dist").glob("qrreader-*.whl"))
     # the .venv's pins (numpy<2 beside Debian's cv_bridge) are not the library's: pip picks what it resolves
     run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check", "--only-binary", ":all:",
          f"{wheel}[pocl]"])
