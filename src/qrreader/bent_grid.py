@@ -12,6 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .geometry import from_modules
 from .qr.layout import alignment_positions, function_patterns
 from .rectify import best_dark
 from .templates import ALIGNMENT_CELLS, FINDER_CELLS, draw_pattern, match_near
@@ -66,8 +67,7 @@ def bent_centres(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, min
     how well this size fits the code (a wrong size puts the alignment patterns where there are none);
     the centres are None when fit < min_fit (not computed) or when stop(), asked before each pattern, said True."""
     n = size
-    src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
-    h = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
+    h = from_modules(corners, n)
 
     def flat(q):
         pts = np.asarray(q, np.float32).reshape(-1, 1, 2)

@@ -10,13 +10,14 @@ most (the last row/column of modules -> quiet zone).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable, List, Sequence, Union
 
 import cv2
 import numpy as np
 
 from . import rings
 from .finders import FinderPatterns, chord_module
-from .geometry import intersect
+from .geometry import from_modules, intersect, module_square
 from .grouping import Triplet
 from .templates import ALIGNMENT_CELLS, draw_pattern, match_near
 
@@ -28,9 +29,11 @@ class Quad:
     module: float           # module size, px
     pol: int                # 0 normal, 1 inverted
     finders: tuple          # (tl, tr, bl) indices into the FinderPatterns
-    alternatives: object = None   # other guesses of the fourth corner (a list, or a function giving one)
+    # other guesses of the fourth corner: (2,) image points, or a function that makes them when first asked
+    alternatives: Union[Sequence[np.ndarray], Callable[[], Sequence[np.ndarray]], None] = None
 
-    def other_fourths(self) -> list:
+    def other_fourths(self) -> List[np.ndarray]:
+        """The other guesses of the fourth corner (made now when the quad holds a function for them)."""
         a = self.alternatives
         if callable(a):
             a = self.alternatives = a()
@@ -249,9 +252,8 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
     n = quad.size
     if n < 25:
         return None
-    src = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
     try:
-        h0 = cv2.getPerspectiveTransform(src, quad.corners.astype(np.float32))
+        h0 = from_modules(quad.corners, n)
     except cv2.error:
         return None
     pred = cv2.perspectiveTransform(np.array([[[n - 6.5, n - 6.5]]], np.float32), h0)[0, 0]
@@ -271,7 +273,7 @@ def alignment_quad(grey: np.ndarray, quad: Quad, centres: np.ndarray):
         h1 = cv2.getPerspectiveTransform(mod, img)
     except cv2.error:
         return None
-    corners = cv2.perspectiveTransform(src.reshape(-1, 1, 2), h1).reshape(4, 2).astype(np.float64)
+    corners = cv2.perspectiveTransform(module_square(n).reshape(-1, 1, 2), h1).reshape(4, 2).astype(np.float64)
     if not np.all(np.isfinite(corners)):
         return None
     return Quad(corners, n, quad.module, quad.pol, quad.finders, [])

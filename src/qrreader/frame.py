@@ -9,7 +9,7 @@ import numpy as np
 
 from .budget import ZBarBudget
 from .finders import FinderPatterns
-from .geometry import inside_many
+from .geometry import inside, inside_many
 from .image import stretch_contrast, unsharp
 from .probes import finder_like
 from .stats import FrameStats
@@ -44,6 +44,17 @@ class Frame:
     grid_grey: Optional[np.ndarray] = None             # what the grids sample, when not grey (sharpened_view)
     _sharp: Optional[np.ndarray] = None                # the grey image unsharp-masked, once made
     _clipped: Optional[np.ndarray] = None              # the grey image clipped (clipped_view), once made
+
+    def accept(self, code, ps: Optional["PassState"] = None) -> bool:
+        """Add a code read to `found` (and cover its patterns in the pass, ps) unless it is one read already: the
+        same payload with its centre inside that code's corners (test_reader.py: a second read of one code).
+        Whether it was added."""
+        if any(c.data == code.data and inside(c.corners, code.center) for c in self.found):
+            return False
+        self.found.append(code)
+        if ps is not None:
+            ps.cover(code)
+        return True
 
     def sharpened_view(self, sigma: float) -> "Frame":
         """This frame with its grey image unsharp-masked (image.unsharp), sharing what was read and the budget.

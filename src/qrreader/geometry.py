@@ -5,6 +5,17 @@ import cv2
 import numpy as np
 
 
+def module_square(n: float) -> np.ndarray:
+    """The corners (TL, TR, BR, BL) of an n-module code in module coordinates, float32 (4, 2)."""
+    return np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float32)
+
+
+def from_modules(corners: np.ndarray, n: float) -> np.ndarray:
+    """The homography from module coordinates (0..n) to the image of a code with these corners (TL, TR, BR, BL);
+    cv2.error when they are degenerate. sampling.homography is its compiled twin (bit for bit)."""
+    return cv2.getPerspectiveTransform(module_square(n), np.asarray(corners, np.float32))
+
+
 def signed_area(c: np.ndarray) -> float:
     """Shoelace area of a polygon (k, 2): positive for clockwise corners in image coordinates (y down)."""
     x, y = c[:, 0], c[:, 1]

@@ -90,3 +90,31 @@ def bright_marks(grey: np.ndarray) -> Optional[int]:
     if level > BRIGHT_ROOM or not BRIGHT_TAIL[0] <= tail <= BRIGHT_TAIL[1]:
         return None
     return level
+
+
+def pass_image(grey: np.ndarray, scale: float, region=None) -> np.ndarray:
+    """The frame at 1/scale for a threshold pass: itself (1); enlarged (scale < 1; within the region's boxes
+    only when it has them); or each pixel the mean of a scale x scale block (a whole scale > 1)."""
+    if scale == 1:
+        return grey
+    if scale < 1 and region is not None:
+        return enlarged_boxes(grey, scale, region)
+    if scale < 1:
+        return cv2.resize(grey, (round(grey.shape[1] / scale), round(grey.shape[0] / scale)),
+                          interpolation=cv2.INTER_CUBIC)
+    # the frame cut to whole blocks first: each pixel the mean of a scale x scale block, as the pass's coordinates
+    # (x scale) assume, and OpenCV's fast path (1205 rows: 0.95 -> 0.04 ms, docs/tuning.md)
+    h, w = grey.shape[0] // scale, grey.shape[1] // scale
+    return cv2.resize(grey[:h * scale, :w * scale], (w, h), interpolation=cv2.INTER_AREA)
+
+
+def enlarged_boxes(grey: np.ndarray, scale: float, boxes) -> np.ndarray:
+    """The frame enlarged by 1/scale within the boxes (in enlarged px) only, light elsewhere: a region pass
+    at twice the size costs its boxes, not four times the frame."""
+    f = round(1 / scale)
+    out = np.full((grey.shape[0] * f, grey.shape[1] * f), 255, np.uint8)
+    for x0, y0, x1, y1 in boxes:
+        part = grey[y0 // f:-(-y1 // f), x0 // f:-(-x1 // f)]
+        big = cv2.resize(part, (part.shape[1] * f, part.shape[0] * f), interpolation=cv2.INTER_CUBIC)
+        out[y0:y1, x0:x1] = big[y0 % f:y0 % f + y1 - y0, x0 % f:x0 % f + x1 - x0]
+    return out

@@ -16,7 +16,6 @@ import numpy as np
 
 from .finders import FinderPatterns
 from .frame import Frame, PassState
-from .geometry import inside
 from .grouping import Triplet
 from .guesses import read_triplet
 from .passes import MAX_LEFT_OVER
@@ -121,11 +120,8 @@ def complete_pairs(frame: Frame, ps: PassState, most: int) -> None:
                 code = _read_hypothesis(frame, ps, g / scale, hyp.module, pol, n)
                 if code is not None:
                     break
-            if code is None or any(c.data == code.data and inside(c.corners, code.center) for c in frame.found):
-                continue
-            frame.found.append(code)
-            ps.cover(code)
-            break
+            if code is not None and frame.accept(code, ps):
+                break
 
 
 def _read_hypothesis(frame: Frame, ps: PassState, pts: np.ndarray, mm: float, pol: int, n: int):

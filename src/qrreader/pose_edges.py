@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .geometry import from_modules
+
 __all__ = ["refine_corners", "undistort"]
 
 
@@ -57,11 +59,10 @@ def refine_corners(grey: np.ndarray, corners: np.ndarray, n: int, inverted: bool
     crop = grey[y0:y1, x0:x1].astype(np.float32)
     if crop.size == 0:
         return None
-    square = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float64)
     t = np.linspace(-0.8, 0.8, 33)                       # across the edge, modules (outward positive)
     result = None
     for _ in range(iterations):
-        H = cv2.getPerspectiveTransform(square.astype(np.float32), current.astype(np.float32))
+        H = from_modules(current, n)
         lines = {}
         for name, (pts, normal) in _edge_samples(n).items():
             probe = pts[:, None, :] + t[None, :, None] * normal           # (P, T, 2) module coords

@@ -10,7 +10,6 @@ import threading
 import time
 from typing import List, Optional
 
-import cv2
 import numpy as np
 
 from .backends import log, open_backend
@@ -19,21 +18,17 @@ from .corners import Quad
 from .errors import BackendError
 from .finders import FinderPatterns, find_patterns
 from .frame import Frame, PassState, covered
-from .geometry import inside
 from .grouping import find_triplets
-from .guesses import UNCOUNTED, read_triplet, timing_count
-from .image import bright_marks, stretch_contrast, to_grey
+from .image import bright_marks, pass_image, stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
-from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, outcome_of, plan_passes,
-                     fitted_again)
+from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, fitted_again, outcome_of,
+                     pass_pixels, plan_passes, runnable)
 from .result import QRCode
 from .stats import FrameStats, PassStats
-from .tracking import mark_patterns, read_tracked, relocate_by, tracks_of
+from .tracking import mark_patterns, read_tracked, tracks_of
+from .triplet_reading import read_triplets
 from .zbar import ZBar
-
-_TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
-
 
 class Reader:
     """Finds and reads every QR code in a frame. Options: options.ReaderOptions (its fields are the keyword
@@ -102,22 +97,15 @@ class Reader:
             frame.stats.tracked = read_tracked(frame, self._tracks)
         outcome = self._run(frame, first, first=True)
         clip = bright_marks(grey) if o.bright_marks else None
-        # twice the first pass's threshold and scan time per pixel: a later pass is not started when its own would
-        # end past the deadline (a 12 Mpx photo's whole-frame pass: 55-110 ms of kernels, then its finders)
-        rate = 2.0 * frame.stats.threshold_scan_ms / max(_pass_pixels(first, grey.shape), 1)
-        for p in plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,
-                             any(c.inverted for c in frame.found), clip):
-            if frame.budget.past_deadline():
-                break
-            left = frame.budget.remaining()
-            if left is not None and rate * _pass_pixels(p, grey.shape) > 1e3 * left:
-                frame.budget.cut_short = True
-                continue
-            if not (p.if_nothing_read and frame.found):
-                outcome = self._run(frame, p)
-                nxt = fitted_again(p, outcome, grey.shape, o)
-                if nxt is not None and not frame.budget.past_deadline():
-                    self._run(frame, nxt)
+        # twice the first pass's threshold and scan time per pixel: what a later pass is costed at (passes.runnable)
+        rate = 2.0 * frame.stats.threshold_scan_ms / max(pass_pixels(first, grey.shape), 1)
+        plan = plan_passes(outcome, [c.module_size for c in frame.found], grey.shape, window, o, first.scale,
+                           any(c.inverted for c in frame.found), clip)
+        for p in runnable(plan, frame.budget, frame.found, rate, grey.shape):
+            outcome = self._run(frame, p)
+            nxt = fitted_again(p, outcome, grey.shape, o)
+            if nxt is not None and not frame.budget.past_deadline():
+                self._run(frame, nxt)
         s = frame.stats
         s.total_ms = 1e3 * (time.perf_counter() - t0)
         s.candidates, s.codes = len(frame.candidates), len(frame.found)
@@ -136,18 +124,7 @@ class Reader:
             # scan and crops from the sharpened frame: the crops' edges are what ZBar needs steeper (docs/tuning.md)
             frame = frame.sharpened_view(SHARPEN_SIGMA)
         grey, scale = frame.grey, p.scale
-        if scale == 1:
-            small = grey
-        elif scale < 1 and p.region is not None:
-            small = _enlarged_boxes(grey, scale, p.region)
-        elif scale < 1:
-            small = cv2.resize(grey, (round(grey.shape[1] / scale), round(grey.shape[0] / scale)),
-                               interpolation=cv2.INTER_CUBIC)
-        else:
-            # the frame cut to whole blocks first: each pixel the mean of a scale x scale block, as the pass's
-            # coordinates (x scale) assume, and OpenCV's fast path (1205 rows: 0.95 -> 0.04 ms, docs/tuning.md)
-            h, w = grey.shape[0] // scale, grey.shape[1] // scale
-            small = cv2.resize(grey[:h * scale, :w * scale], (w, h), interpolation=cv2.INTER_AREA)
+        small = pass_image(grey, scale, p.region)
         t0 = time.perf_counter()
         calls0, codes0 = frame.budget.used_calls, len(frame.found)
         frame.budget.start_pass(p.share, len(frame.found))
@@ -171,7 +148,7 @@ class Reader:
         triplets = find_triplets(fp, self.options.max_candidates, dark, frame.budget.deadline, self._nearest_thirds,
                                  exclude=ps.used)
         t2 = time.perf_counter()
-        self._read_triplets(frame, ps, triplets)
+        read_triplets(frame, ps, triplets, self.options.max_failures)
         for code in frame.relocate:
             ps.cover(code)          # relocated or not, no pass is planned for its patterns
         frame.relocate.clear()
@@ -184,7 +161,7 @@ class Reader:
         s.corners_decode_ms += 1e3 * (t3 - t2)
         s.budget_spent |= frame.budget.spent
         s.passes.append(PassStats(p.reason, p.scale, p.window, p.C, dark.size if p.region is None else
-                                  int(_pass_pixels(p, grey.shape)), len(p.region or ()),
+                                  int(pass_pixels(p, grey.shape)), len(p.region or ()),
                                   1e3 * (t3 - t0), len(frame.found) - codes0, frame.budget.used_calls - calls0))
         if not (first or p.follow):
             return None
@@ -220,58 +197,6 @@ class Reader:
             parts.append(fp)
         return dark, FinderPatterns.concat(parts), t
 
-    def _read_triplets(self, frame: Frame, ps: PassState, triplets) -> None:
-        """Each triplet's code, best first, until the failures or the budget run out. After the first
-        failure, the triplets among the best _TIMING_RANK whose timing patterns count a valid size go first
-        (a code's own finders have them between them, texture's rarely: high_version photos, docs/tuning.md);
-        each is counted on its turn, and one that does not count waits for the end of that head."""
-        o, found = self.options, frame.found
-        found_before, failures = len(found), 0
-        sizes = {}                   # head index -> the size its timing patterns counted (None: none)
-        ranking, deferred = False, []
-
-        def order():
-            """Indices in reading order, without knowing how many there are: the head's deferred ones
-            after the head (or at the end); triplets is gap-tested only as far as this is read."""
-            k = 0
-            while True:
-                if k == _TIMING_RANK:
-                    yield from deferred
-                    deferred.clear()
-                try:
-                    triplets[k]
-                except IndexError:
-                    break
-                yield k
-                k += 1
-            yield from deferred
-
-        for k in order():
-            t = triplets[k]
-            if frame.budget.spent or failures >= o.max_failures + 2 * (len(found) - found_before) \
-                    or frame.budget.past_deadline():
-                break   # a scene that yields codes (a sheet of them) earns more tries
-            if {t.tl, t.tr, t.bl} & ps.used:
-                continue   # a finder inside a code read (this pass; earlier passes' were dropped)
-            if ps.tracked is not None and ps.tracked[[t.tl, t.tr, t.bl]].max() >= 0:
-                relocate_by(frame, ps, t)
-                continue   # a finder inside a tracked code: no code of its own to read
-            if ranking and k < _TIMING_RANK and k not in sizes:
-                sizes[k] = timing_count(frame.grey, ps.fp, t, ps.scale)
-                if sizes[k] is None:
-                    deferred.append(k)
-                    continue
-            code = read_triplet(frame, ps.dark, ps.fp, t, ps.scale, sizes.get(k, UNCOUNTED))
-            if code is None:
-                failures += 1
-                frame.stats.failures += 1
-                ranking = True
-                continue
-            if any(c.data == code.data and inside(c.corners, code.center) for c in found):
-                continue
-            found.append(code)
-            ps.cover(code)
-
 
 _zbar_warned = []
 
@@ -288,25 +213,6 @@ def _zbar(decoder: str):
             _zbar_warned.append(True)
             log.warning("qrreader: %s; module grids are read, crops are not read", exc)
         return None
-
-
-def _pass_pixels(p: Pass, shape) -> float:
-    """How many pixels a pass thresholds: its boxes (in its own pixels), or the whole frame at its scale."""
-    if p.region is not None:
-        return float(sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in p.region))
-    return shape[0] * shape[1] / (p.scale * p.scale)
-
-
-def _enlarged_boxes(grey: np.ndarray, scale: float, boxes) -> np.ndarray:
-    """The frame enlarged by 1/scale within the boxes (in enlarged px) only, light elsewhere: a region pass
-    at twice the size costs its boxes, not four times the frame."""
-    f = round(1 / scale)
-    out = np.full((grey.shape[0] * f, grey.shape[1] * f), 255, np.uint8)
-    for x0, y0, x1, y1 in boxes:
-        part = grey[y0 // f:-(-y1 // f), x0 // f:-(-x1 // f)]
-        big = cv2.resize(part, (part.shape[1] * f, part.shape[0] * f), interpolation=cv2.INTER_CUBIC)
-        out[y0:y1, x0:x1] = big[y0 % f:y0 % f + y1 - y0, x0 % f:x0 % f + x1 - x0]
-    return out
 
 
 _default: Optional[Reader] = None

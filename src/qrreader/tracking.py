@@ -18,7 +18,7 @@ import numpy as np
 
 from .corners import Quad, locate
 from .frame import Frame, PassState, covered
-from .geometry import diagonal_intersection, inside, signed_area
+from .geometry import diagonal_intersection, signed_area
 from .guesses import read_quad
 from .rectify import rectify
 from .result import QRCode
@@ -82,9 +82,8 @@ def read_tracked(frame: Frame, tracks: List[Track]) -> int:
         if code is None:
             frame.stats.rejected["tracked: not read again"] += 1
             continue
-        if any(c.data == code.data and inside(c.corners, code.center) for c in frame.found):
+        if not frame.accept(code):
             continue
-        frame.found.append(code)
         frame.relocate.append(code)
         n += 1
     return n

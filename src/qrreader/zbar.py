@@ -144,6 +144,8 @@ class ZBar:
         try:
             return job.result(timeout=timeout)
         except FuturesTimeout:
+            # still queued behind stuck calls: it must not run later on a crop nobody waits for (test_zbar_hint.py)
+            job.cancel()
             raise TimeoutError(f"ZBar took more than {1e3 * timeout:.0f} ms") from None
 
     def _read(self, crop: np.ndarray):

@@ -104,12 +104,11 @@ def test_the_exempt_zbar_calls_are_half_the_levels_budget():
 def test_a_pass_is_costed_by_the_pixels_it_thresholds():
     """Under a deadline a pass whose threshold and scan would end past it (at twice the first pass's time per
     pixel) is not started: a 12 Mpx photo's whole-frame pass takes 55-110 ms of kernels (docs/tuning.md)."""
-    from qrreader.passes import Pass
-    from qrreader.reader import _pass_pixels
-    assert _pass_pixels(Pass(1, 41, 10, "whole"), (1080, 1920)) == 1080 * 1920
-    assert _pass_pixels(Pass(2, 41, 10, "half"), (1080, 1920)) == 540 * 960
-    assert _pass_pixels(Pass(0.5, 41, 10, "twice"), (480, 640)) == 960 * 1280
-    assert _pass_pixels(Pass(1, 41, 10, "boxes", region=((0, 0, 128, 256), (512, 0, 640, 128))), (480, 640)) == \
+    from qrreader.passes import Pass, pass_pixels
+    assert pass_pixels(Pass(1, 41, 10, "whole"), (1080, 1920)) == 1080 * 1920
+    assert pass_pixels(Pass(2, 41, 10, "half"), (1080, 1920)) == 540 * 960
+    assert pass_pixels(Pass(0.5, 41, 10, "twice"), (480, 640)) == 960 * 1280
+    assert pass_pixels(Pass(1, 41, 10, "boxes", region=((0, 0, 128, 256), (512, 0, 640, 128))), (480, 640)) == \
         128 * 256 + 128 * 128
 
 
@@ -127,3 +126,52 @@ def test_zbar_time_a_frame_is_bounded():
     assert ReaderOptions().zbar_ms == 250.0 and ReaderOptions(zbar_ms=None).zbar_ms is None
     with pytest.raises(ValueError, match="zbar_ms"):
         ReaderOptions(zbar_ms=0)
+
+
+def test_a_zbar_call_abandoned_while_queued_never_runs():
+    """Past a call's timeout ZBar goes on in the background (it cannot be stopped); a call still queued behind
+    _ABANDONED + 1 stuck ones is cancelled, not run later on a crop nobody waits for (issue 29)."""
+    import threading
+    import time
+
+    from qrreader import zbar
+
+    class StuckZBar(zbar.ZBar):
+        def __init__(self):
+            super().__init__()
+            self.ran, self.release = [], threading.Event()
+
+        def _read(self, crop):
+            self.ran.append(int(crop[0, 0]))
+            self.release.wait(5.0)
+            return None
+
+    z = StuckZBar()
+    crop = np.zeros((8, 8), np.uint8)
+    for k in range(zbar._ABANDONED + 1):                  # every worker stuck
+        crop[0, 0] = k
+        with pytest.raises(TimeoutError):
+            z.read(crop, timeout=0.05)
+    crop[0, 0] = 99
+    with pytest.raises(TimeoutError):
+        z.read(crop, timeout=0.05)                         # queued behind them, then abandoned
+    z.release.set()
+    time.sleep(0.3)
+    assert sorted(z.ran) == list(range(zbar._ABANDONED + 1))
+
+
+def test_a_pass_that_would_be_skipped_is_not_costed_against_the_deadline():
+    """passes.runnable: an if_nothing_read pass after a code read is skipped before it is costed, so it cannot
+    mark the frame cut short (the node's cut-short count: issue 29)."""
+    import time
+
+    from qrreader.budget import ZBarBudget
+    from qrreader.passes import Pass, runnable
+
+    budget = ZBarBudget(60, 4_000_000, time.perf_counter() + 10.0, None)
+    plan = [Pass(2, 91, 10, "scaled down (nothing read)", if_nothing_read=True), Pass(1, 41, 5, "cheap")]
+    ran = list(runnable(plan, budget, ["a code"], 1e-9, (1080, 1920)))
+    assert [p.reason for p in ran] == ["cheap"] and not budget.cut_short
+    # a pass whose own cost ends past the deadline is not started, and the frame is cut short
+    ran = list(runnable(plan, budget, [], 1.0, (1080, 1920)))          # 1 ms a pixel
+    assert ran == [] and budget.cut_short

@@ -1,8 +1,9 @@
 """passes.plan_passes, rule by rule, without images: which passes a first pass's outcome asks for."""
-from qrreader.options import ReaderOptions
-from qrreader.passes import PassOutcome, Spot, outcome_of, plan_passes
-
 import numpy as np
+import pytest
+
+from qrreader.options import ReaderOptions
+from qrreader.passes import LOCAL_CAP, RULES, PassOutcome, Spot, outcome_of, plan_passes, replace_table
 
 VGA, HD, THUMB = (480, 640), (1080, 1920), (300, 400)
 MID = (600, 800)   # not small (0.48 Mpx), too small for the scaled-down pass: the rules of a medium frame
@@ -349,3 +350,62 @@ def test_no_fitted_window_near_the_window_of_the_full_size_pass_after_a_scaled_d
     assert plan[0] == "full size (nothing read scaled down)" and "window fitted to left-overs" not in plan
     plan = reasons(plan_passes(PassOutcome(1, 15, (LIKE,), 15), [], HD, 61, fast, first_scale=2))
     assert plan[:2] == ["full size (nothing read scaled down)", "window fitted to left-overs"]
+
+
+# one outcome each rule fires on: (outcome, read_modules, shape, window, options, first_scale, read_inverted, clip)
+FIRES = {
+    "full size": (PassOutcome(), [], HD, 61, FAST, 2, False, None),
+    "window fitted to left-overs": (PassOutcome(1, 121, (LIKE,), 121), [], MID, 41, ReaderOptions(), 1, False, None),
+    "window fitted to codes read": (PassOutcome(), [3.0], THUMB, 33, ReaderOptions(), 1, False, None),
+    "half offset (faint codes)": (PassOutcome(1, None, (LIKE,), 41), [], MID, 41, ReaderOptions(), 1, False, None),
+    "twice the size (small frame)": (PassOutcome(1, None, (LIKE,), 41), [], VGA, 41, ReaderOptions(), 1, False, None),
+    "quarter offset (nothing found)": (PassOutcome(), [], MID, 41, ReaderOptions(), 1, False, None),
+    "twice the size (tiny modules)": (PassOutcome(1, None, (Spot(600.0, 500.0, 2.0, True),), 15), [3.0], HD, 89,
+                                      ReaderOptions(), 1, False, None),
+    "scaled down (nothing read)": (PassOutcome(), [], HD, 89, ReaderOptions(), 1, False, None),
+    "narrow window (nothing read)": (PassOutcome(), [], HD, 89, ReaderOptions(), 1, False, None),
+    "light-on-dark offset": (PassOutcome(), [], MID, 41, ReaderOptions(), 1, False, None),
+    "negative offset (a lost third finder)": (PassOutcome(2, None, PAIR, 45), [], MID, 49, ReaderOptions(), 1,
+                                              False, None),
+    "sharpened": (PassOutcome(), [], HD, 89, ReaderOptions(), 1, False, None),
+    "bright marks clipped": (PassOutcome(), [4.0], MID, 41, ReaderOptions(), 1, False, 90),
+}
+
+
+@pytest.mark.parametrize("rule", RULES, ids=[r.name for r in RULES])
+def test_each_rule_makes_its_pass_and_each_of_its_switches_turns_it_off(rule):
+    outcome, read, shape, window, options, scale, inverted, clip = FIRES[rule.name]
+
+    def made(o):
+        return [p for p in plan_passes(outcome, read, shape, window, o, scale, inverted, clip)
+                if p.reason.startswith(rule.name)]
+
+    assert len(made(options)) == 1
+    for name in rule.switches:
+        assert made(options.replace(**{name: False})) == []
+    assert all(isinstance(getattr(ReaderOptions(), name), bool) for name in rule.switches)
+
+
+def test_the_rules_run_in_their_table_order_and_the_local_ones_are_capped():
+    # a frame that asks for every local pass: the first LOCAL_CAP of them in RULES order, around the left-overs
+    out = PassOutcome(2, 121, (LIKE, UNLIKE), 121)
+    local = [r.name for r in RULES if r.local]
+    assert reasons(plan_passes(out, [], MID, 41, ReaderOptions(sharpened_frame=False))) == \
+        [n for n in local if n != "window fitted to codes read"][:LOCAL_CAP]
+    order = {r.name: k for k, r in enumerate(RULES)}
+    plan = plan_passes(PassOutcome(), [], HD, 89, ReaderOptions())
+    ranks = [next(order[n] for n in order if p.reason.startswith(n)) for p in plan]
+    assert ranks == sorted(ranks) and len(plan) == 5
+
+
+def test_the_pass_table_in_docs_is_the_rule_table():
+    """docs/pipeline.md's table is made from RULES (python tools/pass_table.py --write), and each rule's
+    docs/tuning.md anchor is a heading there."""
+    import re
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[2] / "docs"
+    assert replace_table((docs / "pipeline.md").read_text()) == (docs / "pipeline.md").read_text()
+    slugs = {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-")
+             for h in re.findall(r"^#+ (.*)$", (docs / "tuning.md").read_text(), re.M)}
+    assert {r.tuning for r in RULES} <= slugs

@@ -109,7 +109,8 @@ def test_frames_without_codes_give_nothing(numpy_reader, frame):
 def test_bad_input_raises_a_typed_error(numpy_reader, bad):
     with pytest.raises(qrreader.ImageFormatError) as e:
         numpy_reader.decode(bad)
-    assert isinstance(e.value, ValueError) and "expected" in str(e.value) or "empty" in str(e.value)
+    message = str(e.value)
+    assert isinstance(e.value, ValueError) and ("expected" in message or "empty" in message)
 
 
 def test_bad_parameters():
@@ -220,7 +221,7 @@ def test_extra_pass_regions_are_disjoint_boxes_around_far_apart_left_overs():
     spots = [(300.0, 300.0, 8.0, False), (3500.0, 300.0, 8.0, False), (300.0, 1900.0, 8.0, False),
              (3500.0, 1900.0, 8.0, False)]
     boxes = _roi(spots, h, w, 30)
-    assert boxes is not None and len(boxes) == 4          # one box around all of them: the whole frame
+    assert boxes is not None and len(boxes) == 4          # one each (a box around all four: the whole frame)
     for (x, y, m, _), (x0, y0, x1, y1) in zip(spots, sorted(boxes, key=lambda b: (b[1], b[0]))):
         assert x0 <= x - 30 * m and x + 30 * m <= x1 and y0 <= y - 30 * m and y + 30 * m <= y1
         assert {x1 - x0, y1 - y0} <= {128, 256, 512, 1024, 2048}
@@ -258,11 +259,11 @@ def test_a_code_inside_a_code_is_read_too(numpy_reader, outer_scale, inner_scale
 
 
 def test_enlarged_boxes_match_the_whole_frame_enlarged_within_them():
-    from qrreader.reader import _enlarged_boxes
+    from qrreader.image import enlarged_boxes
     grey = np.random.default_rng(3).integers(0, 256, (300, 400), dtype=np.uint8)
     whole = cv2.resize(grey, (800, 600), interpolation=cv2.INTER_CUBIC)
     boxes = ((0, 0, 256, 256), (400, 200, 656, 456))
-    out = _enlarged_boxes(grey, 0.5, boxes)
+    out = enlarged_boxes(grey, 0.5, boxes)
     assert out.shape == whole.shape and out[300:, :300].min() == 255          # light outside the boxes
     for x0, y0, x1, y1 in boxes:   # the same pixels away from a box's edge (cubic needs 2 px of context)
         assert np.array_equal(out[y0 + 4:y1 - 4, x0 + 4:x1 - 4], whole[y0 + 4:y1 - 4, x0 + 4:x1 - 4])
