@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from qrreader.ros import diagnostics
 from qrreader.ros.barcode import RepeatThrottle
-from qrreader.ros.node import odd_window
+from qrreader.ros.params import odd_window
 
 
 def test_throttle_follows_zbar_ros():

@@ -194,3 +194,43 @@ def test_max_rate_skips_and_counts_the_frames_beyond_it(ros_node):
             assert len(arrays) == c["processed"]
     finally:
         _stop_in_process(node)
+
+
+def test_the_upkeep_reads_of_the_node_only_its_declared_interface_and_the_node_sets_all_of_it(ros_node):
+    """ros/upkeep.py's Upkeep declares what it uses of the node (issue 29: ~15 attributes read implicitly)."""
+    import ast
+    import inspect
+
+    from qrreader.ros import upkeep
+
+    tree = ast.parse(inspect.getsource(upkeep))
+    used = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
+            and n.value.id == "self"}
+    own = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store)
+           and isinstance(n.value, ast.Name) and n.value.id == "self"
+           and n.attr not in upkeep.Upkeep.__annotations__}
+    own |= {name for name, v in vars(upkeep.Upkeep).items() if callable(v)}
+    assert used - own - set(upkeep.Upkeep.__annotations__) == set()
+    node = QRReaderNode(dict(DEFAULTS, stats_period=0, lazy=False), reader=StubStatsReader())
+    try:
+        assert [name for name in upkeep.Upkeep.__annotations__ if not hasattr(node, name)] == []
+        assert node.wanted() in (True, False)
+    finally:
+        _stop_in_process(node)
+
+
+def test_the_stats_line_reads_and_resets_the_counters_under_their_lock(ros_node):
+    """ros/upkeep.py _log_stats: the workers add to counts and _decode_s under _count_lock, so the stats line
+    takes it too (issue 29: it read and reset them without it, losing a worker's decode time)."""
+    node = QRReaderNode(dict(DEFAULTS, stats_period=3600.0, lazy=False), reader=StubStatsReader())
+    try:
+        node._decode_s = 0.5
+        with node._count_lock:
+            line = threading.Thread(target=node._log_stats, args=(None,))
+            line.start()
+            line.join(0.3)
+            assert line.is_alive() and node._decode_s == 0.5      # waiting for the lock, nothing reset
+        line.join(5.0)
+        assert not line.is_alive() and node._decode_s == 0.0
+    finally:
+        _stop_in_process(node)

@@ -36,7 +36,7 @@ def test_mailbox_under_a_slow_taker_drops_but_never_loses_the_last():
     done = threading.Event()
 
     def take():
-        while not done.is_set() or True:
+        while True:             # until the box is empty once the producer is done
             item = box.take(timeout=0.2)
             if item is None and done.is_set():
                 return
@@ -51,6 +51,7 @@ def test_mailbox_under_a_slow_taker_drops_but_never_loses_the_last():
         time.sleep(0.001)
     done.set()
     taker.join(10.0)
+    assert not taker.is_alive()
     assert taken[-1] == n - 1 and taken == sorted(taken)
     assert len(taken) + box.dropped == n and box.dropped > n // 2
 

@@ -30,10 +30,10 @@ from . import convert, diagnostics, posing, viz
 from .barcode import RepeatThrottle
 from .mailbox import Mailbox, RateLimit
 from .master import MasterWatch
-from .params import DEFAULTS, DETECTOR, check_choices, reader_kwargs
+from .params import DEFAULTS, DETECTOR, check_choices, make_reader
 from .upkeep import Upkeep
 
-__all__ = ["DEFAULTS", "DETECTOR", "QRReaderNode", "load_params", "make_reader", "odd_window", "main"]
+__all__ = ["DEFAULTS", "DETECTOR", "QRReaderNode", "load_params", "make_reader", "main"]
 
 BUFF_SIZE = 2 ** 24  # rospy's socket buffer: must hold a whole frame (1080p bgr8 is 6.2 MB)
 COUNTS = ("received", "processed", "dropped", "limited", "skipped", "idle", "debug", "cut_short")
@@ -42,18 +42,6 @@ COUNTS = ("received", "processed", "dropped", "limited", "skipped", "idle", "deb
 def load_params(defaults: dict | None = None) -> dict:
     defaults = DEFAULTS if defaults is None else defaults
     return {name: rospy.get_param("~" + name, default) for name, default in defaults.items()}
-
-
-def make_reader(params: dict) -> qrreader.Reader:
-    return qrreader.Reader(**reader_kwargs(dict(params, window=odd_window(params["window"]))))
-
-
-def odd_window(window: int) -> int:
-    """0 stays 0 (automatic); otherwise the next odd value, at least 3."""
-    window = int(window)
-    if window <= 0:
-        return 0
-    return max(3, window | 1)
 
 
 def transport(params: dict) -> str:

@@ -2,7 +2,7 @@
 
 From TABLE come the node's DEFAULTS (node.py), config/qrreader.yaml, the README's parameter table and the
 dynamic_reconfigure parameters (cfg/QRReader.cfg loads this file with runpy: stdlib only here, no
-rospy, no package imports). Adding a parameter is one P(...) line below, then
+rospy, no package imports at the top; make_reader imports qrreader when called). Adding a parameter is one P(...) line below, then
 
     python -m qrreader.ros.params --write      # rewrites config/qrreader.yaml and the README table
 
@@ -110,7 +110,6 @@ TABLE = [
       node=False),
 ]
 
-BY_NAME = {p.name: p for p in TABLE}
 NODE_PARAMS = [p for p in TABLE if p.node]
 DEFAULTS = {p.name: p.default for p in NODE_PARAMS}
 DETECTOR = tuple(p.name for p in NODE_PARAMS if p.reader)      # a change rebuilds the Reader
@@ -129,6 +128,21 @@ def reader_kwargs(params: dict) -> dict:
                 value = None
             out[p.name] = value
     return out
+
+
+def odd_window(window: int) -> int:
+    """~window as the Reader takes it: 0 stays 0 (automatic); otherwise the next odd value, at least 3."""
+    window = int(window)
+    if window <= 0:
+        return 0
+    return max(3, window | 1)
+
+
+def make_reader(params: dict):
+    """The qrreader.Reader of the node's parameters (the node's, and dynamic_reconfigure's rebuilds)."""
+    import qrreader   # here, not at the top: cfg/QRReader.cfg runs this file at build time, stdlib only
+
+    return qrreader.Reader(**reader_kwargs(dict(params, window=odd_window(params["window"]))))
 
 
 def check_choices(params: dict) -> None:

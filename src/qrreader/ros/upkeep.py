@@ -2,7 +2,9 @@
 and dynamic_reconfigure (cfg/QRReader.cfg, from params.py). A mixin of QRReaderNode (node.py)."""
 from __future__ import annotations
 
+import threading
 import time
+from typing import Optional
 
 import numpy as np
 import rospy
@@ -11,13 +13,39 @@ import qrreader
 from qrreader import pose
 
 from . import diagnostics
-from .params import DETECTOR, RECONFIGURE
+from .barcode import RepeatThrottle
+from .mailbox import RateLimit
+from .params import DETECTOR, RECONFIGURE, make_reader, odd_window
 
 _reconfigure_servers: dict = {}   # node name -> dynamic_reconfigure Server of this process
 TYPE_CHECK_S = 2.0                # how often the master is asked for the image topic's type
 
 
 class Upkeep:
+    """The upkeep of a QRReaderNode. What it reads and sets of the node is the interface below, and only that
+    (test_node_health.py: it uses no other, and a node sets each)."""
+    params: dict                       # the node's parameters; reconfigure updates them
+    counts: dict                       # frame counters (node.COUNTS), read and reset under _count_lock
+    _count_lock: threading.Lock
+    _decode_s: float                   # seconds spent decoding since the last stats line, under _count_lock
+    reader: qrreader.Reader            # worker 0's; replaced under _reader_lock on a reconfigure
+    _reader_lock: threading.Lock
+    extra_readers: list                # [Reader, Lock] of workers 2..n
+    stats: diagnostics.Stats           # latency and rate windows
+    camera: Optional[pose.CameraModel]  # from the camera_info topic, once one came (None: not yet)
+    _camera_problem: str               # why there is no camera model
+    info_topic: str
+    sizes: pose.CodeSizes
+    input_topic: str                   # the image topic, resolved
+    _msg_type: type                    # its message class (Image or CompressedImage)
+    sub: Optional[rospy.Subscriber]    # None while nobody subscribes to the outputs (~lazy)
+    last_frame: float                  # time.monotonic() of the last frame received
+    throttle: RepeatThrottle
+    rate_limit: RateLimit
+
+    def wanted(self) -> bool:          # the node's: whether anybody subscribes to an output
+        raise NotImplementedError
+
     def _start_upkeep(self):
         self._stats_period = self.params["stats_period"]
         if self._stats_period > 0:
@@ -29,16 +57,17 @@ class Upkeep:
 
     # ---- statistics -----------------------------------------------------------------------------------
     def _log_stats(self, _event):
-        now = dict(self.counts)
+        with self._count_lock:             # the workers add to both while this reads and resets them
+            now = dict(self.counts)
+            decode_s, self._decode_s = self._decode_s, 0.0
         delta = {k: now[k] - self._last_counts.get(k, 0) for k in now}
         if delta["received"] or delta["skipped"]:
-            ms = 1000.0 * self._decode_s / max(delta["processed"], 1)
+            ms = 1000.0 * decode_s / max(delta["processed"], 1)
             rospy.loginfo("qrreader: last %.0f s: %d frames received, %d processed (%.1f ms each), "
                           "%d dropped (newer frame arrived), %d skipped (unreadable), %d ignored (no subscribers), "
                           "%d over max_rate", self._stats_period, delta["received"], delta["processed"], ms,
                           delta["dropped"], delta["skipped"], delta["idle"], delta["limited"])
         self._last_counts = now
-        self._decode_s = 0.0
 
     # ---- diagnostics ----------------------------------------------------------------------------------
     def _start_diagnostics(self):
@@ -121,8 +150,6 @@ class Upkeep:
         """dynamic_reconfigure: a new Reader (built and warmed up under the reader lock, so no frame sees a
         half-made one) when a detector parameter changed; on failure the old one stays and so do the old
         values, which the server then reports back. The other parameters apply to the next frame."""
-        from .node import make_reader, odd_window
-
         config.window = odd_window(config.window)
         detector = {k: config[k] for k in DETECTOR}
         if any(detector[k] != self.params[k] for k in DETECTOR):
