@@ -98,13 +98,15 @@ def damage(g, version, level, rng, erase=False):
         room = limit - f
         e = room // 2 + int(rng.integers(1, 7)) if i == bad else int(rng.integers(0, room // 2 + 1))
         picks = rng.choice(int(ln), min(int(ln), e + f), replace=False) + off
-        for k, p in enumerate(picks):
-            mods = order[8 * where[p]:8 * where[p] + 8]
-            if k < e:
-                flat[mods] ^= rng.integers(0, 2, 8).astype(bool) | (np.arange(8) == rng.integers(8))
-            else:
-                flat[mods] = rng.integers(0, 2, 8).astype(bool)
-                erased[mods] = True
+        mods = order[8 * where[picks][:, None] + np.arange(8)]          # (picks, 8) module indices
+        wrong, wiped = mods[:e], mods[e:]
+        # an error changes at least one bit of its codeword; an erasure is any byte, marked
+        flips = rng.integers(0, 2, wrong.shape).astype(bool)
+        flips[np.arange(len(wrong)), rng.integers(0, 8, len(wrong))] = True
+        flat[wrong] ^= flips
+        if len(wiped):
+            flat[wiped] = rng.integers(0, 2, wiped.shape).astype(bool)
+            erased[wiped] = True
     return flat.reshape(size, size), None if erased is None else erased.reshape(size, size)
 
 

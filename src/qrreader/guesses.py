@@ -216,7 +216,7 @@ def read_modules(frame: Frame, quad: Quad, dark: np.ndarray, corners: np.ndarray
     if got.errors >= _REFIT_ERRORS:
         n = quad.size
         fit = sample_grid(grey, corners, n, bool(quad.pol), register=True, deblur=frame.deblur,
-                          template=(np.ones((n, n), bool), got.modules))
+                          template=(np.ones((n, n), bool), got.modules), fourth_only=True)
         if fit is not None:
             corners = fit[1]
     # the three finders' corners are measured (corners.ring_corners), the fourth estimated: the quad's corners are

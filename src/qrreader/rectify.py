@@ -81,7 +81,8 @@ class _Accepted(Exception):
 
 
 def sample_grid(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool = False,
-                register: bool = False, stop=None, deblur: bool = True, template=None, accept=None):
+                register: bool = False, stop=None, deblur: bool = True, template=None, accept=None,
+                fourth_only: bool = False):
     """(size x size bool array, True where a module is dark (light for an inverted code), the corners it was
     sampled through): grey sampled at module centres through the homography, thresholded against the local
     mean of the samples (sampling.py). None when registering gave up or was stopped.
@@ -99,7 +100,9 @@ def sample_grid(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool
     template: (mask, dark) size x size to register on instead of the function patterns (a symbol read: all of
     its modules, for its corners). accept(dark, corners): asked of the kept grid, before registering and after
     each round that changed it; True ends the registration there (the grid decoder read it: the rounds left
-    could only have moved it within what reads)."""
+    could only have moved it within what reads). fourth_only: the fourth corner's two rounds alone, for a refit
+    that keeps only that corner (guesses.read_modules: the same corner error on the BoofCV dev half at 1080p as
+    all seven rounds, for 32 candidate grids instead of 142; docs/tuning.md)."""
     corners = np.ascontiguousarray(corners, np.float64)
     inverted = bool(inverted)
     if not version_of(size):
@@ -151,6 +154,9 @@ def sample_grid(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool
 
     try:
         offer()
+        if fourth_only:
+            rounds("fourth", "fine")
+            return state[1], state[0]
         if size < 25 or size > 101:
             if not rounds("shift"):
                 return None
