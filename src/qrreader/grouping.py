@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .finders import FinderPatterns, chord_module
+from .jit import njit
 
 MAX_PATTERNS = 400    # per polarity, strongest first
 EXHAUSTIVE = 40       # up to this many patterns every triple is scored; above, triples are predicted
@@ -167,49 +168,55 @@ def _leg_crosses_gap(dark, a, b, c, m, pol, samples):
     into false bands (high_version/image010 at 1080p, a 170-module leg: its triplet was never made)."""
     mods = np.hypot(*(b - a).T) / np.maximum(m, 1e-6)
     need = np.where(mods > samples, samples * np.ceil(mods / samples), samples).astype(np.int64)
-    if np.all(need == samples):
-        return _leg_gap(dark, a, b, c, m, pol, samples)
-    out = np.zeros(len(a), bool)
-    for k in np.unique(need):
-        i = np.nonzero(need == k)[0]
-        out[i] = _leg_gap(dark, a[i], b[i], c[i], m[i], pol[i], int(k))
-    return out
+    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), need)
 
 
-def _leg_gap(dark, a, b, c, m, pol, samples):
+def _leg_gap(dark, a, b, c, m, pol, samples: int):
+    """Whether each leg a -> b crosses a light band of GAP_MODULES, sampled `samples` times along it."""
+    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), np.full(len(a), samples, np.int64))
+
+
+def _rows(dark, a, b, c, m, pol):
+    """The compiled leg test's arguments, in the dtypes and layouts it is compiled for."""
+    f = np.ascontiguousarray
+    return (f(dark, np.uint8), f(a, np.float64), f(b, np.float64), f(c, np.float64), f(m, np.float64),
+            f(pol, np.uint8))
+
+
+@njit
+def _leg_gap_rows(dark, a, b, c, m, pol, samples):
+    """For each row, whether its leg a -> b crosses a light band (dark == pol on all three lines, module rows
+    3.5, 5 and 6.5 towards c) of GAP_MODULES or more, sampled samples[i] times between the two finders' outer
+    rings: the arithmetic of the NumPy version it replaced, step for step (test_grouping.py compares both)."""
     h, w = dark.shape
-    flat = dark.ravel()
-    n = len(a)
-    k = np.arange(samples)
-    frac = (k + 0.5)[None, :] / samples
-    leg = b - a
-    length = np.hypot(leg[:, 0], leg[:, 1])
-    mods = length / np.maximum(m, 1e-6)                       # modules between the centres
-    t_dir = leg / np.maximum(length, 1e-6)[:, None]
-    nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
-    side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]  # towards the code's interior
-    s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
-    s = s0[:, None] + (1 - 2 * s0)[:, None] * frac
-    # x and y apart, the along-leg part once for the three lines (3.4x faster, the same samples)
-    bx = a[:, 0:1] + s * leg[:, 0:1]
-    by = a[:, 1:2] + s * leg[:, 1:2]
-    empty = np.ones((n, samples), bool)
-    for off in (0.0, 1.5, 3.0):
-        o = side * nrm * (off * m)[:, None]
-        xi = (bx + o[:, 0:1]).astype(np.int64)
-        yi = (by + o[:, 1:2]).astype(np.int64)
-        np.clip(xi, 0, w - 1, out=xi)
-        np.clip(yi, 0, h - 1, out=yi)
-        yi *= w
-        yi += xi
-        empty &= flat[yi] == pol[:, None]
-    return _longest_run(empty, k) * (1 - 2 * s0) * mods / samples >= GAP_MODULES
-
-
-def _longest_run(empty: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Longest run of True in each row: distance to the last False sample before it, at its largest."""
-    last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
-    return (k[None, :] - last).max(axis=1)
+    n = a.shape[0]
+    out = np.zeros(n, np.bool_)
+    for i in range(n):
+        k_n = samples[i]
+        lx, ly = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1]
+        length = np.hypot(lx, ly)
+        mods = length / max(m[i], 1e-6)                       # modules between the centres
+        tx, ty = lx / max(length, 1e-6), ly / max(length, 1e-6)
+        nx, ny = -ty, tx
+        side = np.sign((c[i, 0] - a[i, 0]) * nx + (c[i, 1] - a[i, 1]) * ny)   # towards the code's interior
+        s0 = min(max(4.5 / max(mods, 1e-6), 0.0), 0.5)
+        last, longest = -1, 0
+        for k in range(k_n):
+            s = s0 + (1 - 2 * s0) * ((k + 0.5) / k_n)
+            bx, by = a[i, 0] + s * lx, a[i, 1] + s * ly
+            empty = True
+            for off in (0.0, 1.5, 3.0):
+                om = off * m[i]
+                xi = min(max(np.int64(bx + side * nx * om), 0), w - 1)
+                yi = min(max(np.int64(by + side * ny * om), 0), h - 1)
+                if dark[yi, xi] != pol[i]:
+                    empty = False
+                    break
+            if not empty:
+                last = k
+            longest = max(longest, k - last)
+        out[i] = longest * (1 - 2 * s0) * mods / k_n >= GAP_MODULES
+    return out
 
 
 _BAND = 64.0   # px: nearest_thirds searches patterns in horizontal bands this tall, sorted by x within each
@@ -264,6 +271,54 @@ def nearest_thirds(points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.nd
     best[qi] = m
     idx[qi] = np.minimum.reduceat(np.where(d2 == np.repeat(m, seg_len), j, n), seg)   # smallest index on ties
     return best, idx
+
+
+def nearest_thirds_compiled(points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray,
+                            reach: np.ndarray):
+    """nearest_thirds' contract, compiled (the CPU backend's): the points sorted by band, then x, once; each
+    prediction measures only the points within reach[i] of it in x and y. The same hits as nearest_thirds
+    (test_grouping.py): a hit lies within its square, where both measure every point."""
+    n, count = len(points), len(pred)
+    best = np.full(count, np.inf, np.float32)
+    idx = np.full(count, n, np.int64)
+    if n == 0 or count == 0:
+        return best, idx
+    points = np.ascontiguousarray(points, np.float32)
+    band = np.floor(points[:, 1].astype(np.float64) / _BAND).astype(np.int64)
+    order = np.lexsort((points[:, 0], band)).astype(np.int64)
+    b0 = int(band.min())
+    starts = np.searchsorted(band[order], np.arange(b0, int(band.max()) + 2)).astype(np.int64)
+    _nearest_rows(points, order, points[order, 0].astype(np.float64), b0, starts,
+                  np.ascontiguousarray(pred, np.float32), np.ascontiguousarray(a, np.int64),
+                  np.ascontiguousarray(b, np.int64), np.ascontiguousarray(reach, np.float64), best, idx)
+    return best, idx
+
+
+@njit
+def _nearest_rows(points, order, xs, b0, starts, pred, a, b, reach, best, idx):
+    """nearest_thirds_compiled's loop: for each prediction, the bands its square touches, in each the points
+    whose x is within reach (a binary search), those within reach in y measured in float32."""
+    nb = len(starts) - 1
+    for q in range(len(pred)):
+        px, py, r = np.float64(pred[q, 0]), np.float64(pred[q, 1]), reach[q]
+        lo = max(np.int64(np.floor((py - r) / _BAND)) - b0, 0)
+        hi = min(np.int64(np.floor((py + r) / _BAND)) - b0, nb - 1)
+        bd, bi = np.float32(np.inf), len(points)
+        for bb in range(lo, hi + 1):
+            s, e = starts[bb], starts[bb + 1]
+            t = s + np.searchsorted(xs[s:e], px - r)
+            while t < e and xs[t] <= px + r:
+                j = order[t]
+                t += 1
+                if j == a[q] or j == b[q] or abs(np.float64(points[j, 1]) - py) > r:
+                    continue
+                dx = pred[q, 0] - points[j, 0]
+                dy = pred[q, 1] - points[j, 1]
+                d2 = dx * dx + dy * dy
+                if d2 < bd or (d2 == bd and j < bi):
+                    bd, bi = d2, j
+        best[q] = bd
+        idx[q] = bi
 
 
 def _predicted_triples(fp: FinderPatterns, idx: np.ndarray, deadline: float | None = None,

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from qrreader.finders import find_patterns
-from qrreader.grouping import EXHAUSTIVE, Triplets, _legs_cross_gap, _predicted_triples, find_triplets
+from qrreader.grouping import EXHAUSTIVE, GAP_MODULES, Triplets, _legs_cross_gap, _predicted_triples, find_triplets
 from qrreader.scan import scan
 from qrreader.threshold import threshold
 
@@ -224,3 +224,102 @@ def test_a_long_leg_is_sampled_a_module_apart_so_the_timing_row_makes_no_band():
     dark, fp = _long_leg(0, band=(80, 88))                  # 8 light modules across: a real gap
     p = np.stack([fp.x, fp.y], axis=1)
     assert _leg_crosses_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0]
+
+
+def _leg_gap_numpy(dark, a, b, c, m, pol, samples):
+    """The NumPy leg test that grouping._leg_gap_rows replaced (its arithmetic, for the comparison below)."""
+    h, w = dark.shape
+    flat = dark.ravel()
+    n = len(a)
+    k = np.arange(samples)
+    frac = (k + 0.5)[None, :] / samples
+    leg = b - a
+    length = np.hypot(leg[:, 0], leg[:, 1])
+    mods = length / np.maximum(m, 1e-6)
+    t_dir = leg / np.maximum(length, 1e-6)[:, None]
+    nrm = np.stack([-t_dir[:, 1], t_dir[:, 0]], axis=1)
+    side = np.sign(np.einsum("ij,ij->i", c - a, nrm))[:, None]
+    s0 = np.clip(4.5 / np.maximum(mods, 1e-6), 0, 0.5)
+    s = s0[:, None] + (1 - 2 * s0)[:, None] * frac
+    bx, by = a[:, 0:1] + s * leg[:, 0:1], a[:, 1:2] + s * leg[:, 1:2]
+    empty = np.ones((n, samples), bool)
+    for off in (0.0, 1.5, 3.0):
+        o = side * nrm * (off * m)[:, None]
+        xi = np.clip((bx + o[:, 0:1]).astype(np.int64), 0, w - 1)
+        yi = np.clip((by + o[:, 1:2]).astype(np.int64), 0, h - 1)
+        empty &= flat[yi * w + xi] == pol[:, None]
+    last = np.maximum.accumulate(np.where(empty, -1, k[None, :]), axis=1)
+    return (k[None, :] - last).max(axis=1) * (1 - 2 * s0) * mods / samples >= GAP_MODULES
+
+
+def test_the_compiled_leg_test_is_the_numpy_one(sheet):
+    """grouping._leg_gap_rows on every candidate leg of the sheet and on random legs over it: the NumPy answers."""
+    from qrreader.grouping import _leg_gap
+    dark, fp = sheet
+    rng = np.random.default_rng(5)
+    h, w = dark.shape
+    a = rng.uniform(-20, [w + 20, h + 20], (4000, 2))
+    b = a + rng.normal(0, 150, (4000, 2))
+    c = a + rng.normal(0, 150, (4000, 2))
+    m = rng.uniform(0.5, 6, 4000)
+    pol = rng.integers(0, 2, 4000).astype(np.uint8)
+    for samples in (64, 130):
+        got = _leg_gap(dark, a, b, c, m, pol, samples)
+        assert np.array_equal(got, _leg_gap_numpy(dark, a, b, c, m, pol, samples))
+        assert 0 < got.sum() < len(got)
+    tl, tr, bl, _ = (np.asarray(x) for x in zip(*[(t.tl, t.tr, t.bl, 0) for t in find_triplets(fp, 10 ** 6)]))
+    p = np.stack([fp.x, fp.y], axis=1)
+    mm = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
+    got = _leg_gap(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl], 64)
+    assert np.array_equal(got, _leg_gap_numpy(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl].astype(np.uint8), 64))
+    assert got.sum() > 100
+
+
+def test_the_compiled_nearest_thirds_give_the_numpy_hits(sheet):
+    """The CPU backend's nearest_thirds_compiled: the same triples as NumPy's, and the same nearest pattern and
+    distance wherever one lies within the square (ties included)."""
+    from qrreader.grouping import nearest_thirds, nearest_thirds_compiled
+    _, fp = sheet
+    idx = np.nonzero(fp.pol == 0)[0]
+    assert np.array_equal(_predicted_triples(fp, idx, nearest=nearest_thirds_compiled), _predicted_triples(fp, idx))
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 300, (200, 2)).astype(np.float32)
+    pts[100:150] = pts[:50]
+    pred = np.concatenate([pts[:50], rng.uniform(-20, 320, (5000, 2)).astype(np.float32)])
+    a, b = rng.integers(0, 200, len(pred)), rng.integers(0, 200, len(pred))
+    reach = rng.uniform(1, 60, len(pred))
+    want_d, want_i = nearest_thirds(pts, pred, a, b, reach)
+    got_d, got_i = nearest_thirds_compiled(pts, pred, a, b, reach)
+    near = want_d <= reach.astype(np.float32) ** 2 * 0.999
+    assert near.sum() > 1000
+    assert np.array_equal(got_d[near], want_d[near]) and np.array_equal(got_i[near], want_i[near])
+    assert np.all(got_d[~near] > reach[~near].astype(np.float32) ** 2 * 0.99)
+
+
+def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
+    """NUMBA_DISABLE_JIT=1: _leg_gap_rows and _nearest_rows run as Python and give the same answers."""
+    import json
+    import os
+    import subprocess
+    import sys
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json, numpy as np\n"
+        "from qrreader import grouping, jit\n"
+        "rng = np.random.default_rng(2)\n"
+        "dark = (rng.random((200, 300)) < 0.5).astype(np.uint8)\n"
+        "a = rng.uniform(0, 300, (300, 2)); b = a + rng.normal(0, 80, (300, 2)); c = a + rng.normal(0, 80, (300, 2))\n"
+        "m = rng.uniform(0.5, 4, 300); pol = rng.integers(0, 2, 300).astype(np.uint8)\n"
+        "gap = grouping._leg_gap(dark, a, b, c, m, pol, 64).tolist()\n"
+        "pts = rng.uniform(0, 300, (120, 2)).astype(np.float32)\n"
+        "pred = rng.uniform(0, 300, (400, 2)).astype(np.float32)\n"
+        "d, i = grouping.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
+        " rng.uniform(1, 40, 400))\n"
+        "print(json.dumps([jit.compiled(), gap, [float(x) for x in d], i.tolist()]))\n")
+    runs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
+        runs.append(json.loads(res.stdout))
+    assert runs[0][0] is True and runs[1][0] is False
+    assert runs[0][1:] == runs[1][1:]
