@@ -132,23 +132,65 @@ def solve(corners_edge, side: float, camera: CameraModel, grey: np.ndarray | Non
         refined = refine_corners(grey, corners, modules, inverted, camera)
         if refined is not None:
             img = refined
-    img = img.reshape(4, 1, 2)
     obj = object_points(side)
     pinhole = CameraModel(K=camera.K, D=np.zeros(5), width=camera.width, height=camera.height)
-    try:
-        ok, rvec, tvec = cv2.solvePnP(obj, img, pinhole.K, pinhole.D, flags=cv2.SOLVEPNP_IPPE_SQUARE)
-    except cv2.error:
+    found = _solve_square(obj, img, pinhole.K)
+    if found is None:
         return None
-    if not ok or not np.all(np.isfinite(rvec)) or not np.all(np.isfinite(tvec)) or tvec[2, 0] <= 0:
-        return None
-    proj, _ = cv2.projectPoints(obj, rvec, tvec, pinhole.K, pinhole.D)
-    err = float(np.sqrt(np.mean(np.sum((proj - img) ** 2, axis=2))))
+    R, tvec, err = found
     if not err <= max_reprojection_px:
         return None
-    rvec, tvec = rvec.ravel(), tvec.ravel()
-    R, _ = cv2.Rodrigues(rvec)
+    rvec, _ = cv2.Rodrigues(R)
     cov = _covariance(obj, R, tvec, pinhole, max(err, MIN_PIXEL_SIGMA))
-    return Pose(rvec=rvec, tvec=tvec, quaternion=rotation_to_quaternion(R), covariance=cov, reprojection_px=err)
+    return Pose(rvec=rvec.ravel(), tvec=tvec, quaternion=rotation_to_quaternion(R), covariance=cov,
+                reprojection_px=err)
+
+
+# Rx(180): a turn of the square onto itself that flips its face (_solve_square's G).
+_FLIP = np.diag([1.0, -1.0, -1.0])
+
+
+def _solve_square(obj: np.ndarray, img: np.ndarray, K: np.ndarray):
+    """(R, t, RMS reprojection px) of the square obj (object_points) seen at img (TL, TR, BR, BL, pinhole
+    pixel centres), or None: the better reprojecting of cv2.SOLVEPNP_IPPE_SQUARE's two poses, each refined
+    by Levenberg-Marquardt, among those in front of the camera.
+
+    IPPE gets the corners in the order of the square's turn onto itself G (Rz(k 90 deg), after Rx(180)
+    unless the code is mirrored) that brings the code's rotation near the identity, because OpenCV's
+    rotation-to-Rodrigues step (its pick of the two and its answer) breaks down at a half-turn, which a
+    code facing the camera is (docs/tuning.md, "Poses")."""
+    d = img[1] - img[0] + img[2] - img[3]                      # the code's x axis in the image
+    e = img[3] - img[0] + img[2] - img[1]                      # its -y axis
+    k = int(np.round(-np.arctan2(d[1], d[0]) / (np.pi / 2))) % 4
+    c, s = np.cos(k * np.pi / 2), np.sin(k * np.pi / 2)
+    G = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if d[0] * e[1] - d[1] * e[0] > 0:                          # clockwise: its printed face towards the camera
+        G = _FLIP @ G
+        order = [(3 - j + k) % 4 for j in range(4)]            # corner order[j] = G @ obj[j]
+    else:
+        order = [(j - k) % 4 for j in range(4)]
+    pts = np.ascontiguousarray(img[order].reshape(4, 1, 2))
+    try:
+        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, pts, K, np.zeros(5), flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    except cv2.error:
+        return None
+    best = None
+    for rvec, tvec in zip(rvecs, tvecs):
+        if not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+            continue
+        try:                  # IPPE's closed form turns 0.01 px of corner noise near face-on into ~1 degree
+            rvec, tvec = cv2.solvePnPRefineLM(obj, pts, K, np.zeros(5), rvec.copy(), tvec.copy())
+        except cv2.error:
+            continue
+        R_G, _ = cv2.Rodrigues(rvec)
+        R, t = R_G @ G.T, tvec.ravel()
+        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))) or t[2] <= 0:
+            continue
+        proj, _ = cv2.projectPoints(obj, rvec, tvec, K, np.zeros(5))
+        err = float(np.sqrt(np.mean(np.sum((proj.reshape(4, 2) - img[order]) ** 2, axis=1))))
+        if best is None or err < best[2]:
+            best = (R, t, err)
+    return best
 
 
 def code_pose(code, side: float, camera: CameraModel, image: np.ndarray | None = None) -> Pose | None:

@@ -7,7 +7,7 @@ import numpy as np
 
 from .geometry import from_modules
 
-__all__ = ["refine_corners", "undistort"]
+__all__ = ["refine_corners", "undistort", "distort"]
 
 
 def undistort(points: np.ndarray, camera: "CameraModel") -> np.ndarray:
@@ -41,14 +41,16 @@ def _edge_samples(n: int):
 
 
 def refine_corners(grey: np.ndarray, corners: np.ndarray, n: int, inverted: bool, camera: CameraModel,
-                   iterations: int = 3) -> np.ndarray | None:
+                   iterations: int = 6) -> np.ndarray | None:
     """The four outer corners from straight lines fitted to the code's outer edges where finder patterns
     make them (top and left sides along both of their finders, right side along the top-right finder,
     bottom side along the bottom-left one), each corner where its two sides meet: exact under
     perspective, and the fourth corner no longer depends on the data modules.
 
-    corners: (4, 2) pixel-centre coordinates, TL, TR, BR, BL. Returns the corners in the undistorted
-    (pinhole K) image, or None when the edges cannot be found (then use the reader's corners)."""
+    corners: (4, 2) pixel-centre coordinates, TL, TR, BR, BL. Up to `iterations` rounds, each sampling
+    along the last one's corners, until a round moves none by 0.02 px (a fourth corner 0.8 module off took
+    four: docs/tuning.md, "Poses"). Returns the corners in the undistorted (pinhole K) image, or None when
+    the edges cannot be found (then use the reader's corners)."""
     if grey.ndim == 3:
         grey = cv2.cvtColor(grey, cv2.COLOR_BGR2GRAY if grey.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     current = np.asarray(corners, np.float64).reshape(4, 2)
@@ -93,14 +95,21 @@ def refine_corners(grey: np.ndarray, corners: np.ndarray, n: int, inverted: bool
         if result is not None and np.abs(out - result).max() < 0.02:
             return out                                   # converged: another round moves nothing
         result = out
-        current = _distort(out, camera) if np.any(camera.D) else out
+        current = distort(out, camera)
     return result
 
 
+# Half-width (modules) of the window whose rising gradient places an edge (_crossings): it holds a 4 px
+# module's blurred edge and stays off the next module's (docs/tuning.md, "Poses").
+_CENTROID_HALF = 0.5
+
+
 def _crossings(profiles: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Per profile (rows), the sub-sample position in t where it rises through the middle of its dark
+    """Per profile (rows), the sub-sample position in t of its dark-to-light edge: the centroid of the
+    rising gradient within _CENTROID_HALF of where the profile rises through the middle of its dark
     (t < 0) and light (t > 0) levels, the crossing nearest to t = 0; NaN where there is no clear
-    dark-to-light step (less than 20 grey levels) or no rising crossing."""
+    dark-to-light step (less than 20 grey levels) or no rising crossing. The middle-level crossing alone
+    leans towards the guess where the level windows lie in the edge's blur (docs/tuning.md, "Poses")."""
     mid = profiles.shape[1] // 2
     dark = np.median(profiles[:, mid // 2:mid], axis=1)
     light = np.median(profiles[:, mid + 1:mid + 1 + mid // 2], axis=1)
@@ -111,8 +120,13 @@ def _crossings(profiles: np.ndarray, t: np.ndarray) -> np.ndarray:
         x = t[:-1] + (level - a) / (b - a) * (t[1:] - t[:-1])
     x = np.where(rising, x, np.inf)
     best = x[np.arange(len(x)), np.argmin(np.abs(x), axis=1)]
-    best[~np.isfinite(best) | (light - dark < 20)] = np.nan
-    return best
+    found = np.isfinite(best) & (light - dark >= 20)
+    between = 0.5 * (t[:-1] + t[1:])
+    centre = np.clip(np.where(found, best, 0.0), t[0] + _CENTROID_HALF, t[-1] - _CENTROID_HALF)
+    gradient = np.maximum(b - a, 0.0) * (np.abs(between - centre[:, None]) <= _CENTROID_HALF)
+    total = gradient.sum(axis=1)
+    found &= total > 0
+    return np.where(found, (gradient @ between) / np.where(found, total, 1.0), np.nan)
 
 
 def _fit_line(points: np.ndarray):
@@ -140,9 +154,11 @@ def _intersect(a, b) -> np.ndarray:
     return p + s * d
 
 
-def _distort(points: np.ndarray, camera: CameraModel) -> np.ndarray:
+def distort(points: np.ndarray, camera: "CameraModel") -> np.ndarray:
     """Undistorted pinhole pixels -> raw image pixels (inverse of undistort)."""
     pts = np.asarray(points, np.float64).reshape(-1, 2)
+    if not np.any(camera.D):
+        return pts.copy()
     rays = np.c_[(pts - camera.K[:2, 2]) / np.diag(camera.K)[:2], np.ones(len(pts))]
     img, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), camera.K, camera.D)
     return img.reshape(-1, 2)

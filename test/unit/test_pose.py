@@ -2,6 +2,7 @@
 corners, the corner refinement, camera_info YAML files and the CLI's --camera-info poses."""
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -113,22 +114,28 @@ def facing(rx, ry, rz=0.0):
     return rv.ravel()
 
 
-def render_at_pose(text, side, rvec, tvec, scale=8, D=None):
-    """A grey WxH frame showing a segno code of `side` metres at pose (rvec, tvec) through K and the lens
-    distortion D (none by default), and its outer corners in the undistorted image, pixel-centre
-    coordinates: test/ros/test_extras.py render()'s construction."""
+def render_at_pose(text, side, rvec, tvec, scale=8, D=None, K=K, size=(W, H), supersample=1):
+    """A grey frame of `size` showing a segno code of `side` metres at pose (rvec, tvec) through K and the
+    lens distortion D (none by default), and its outer corners in the undistorted image, pixel-centre
+    coordinates: test/ros/test_extras.py render()'s construction. supersample s: each pixel the mean of
+    s x s point samples, as a sensor integrates the light over its pixel (one point sample a pixel leaves
+    steps of up to 0.25 px along edges nearly square to the pixel grid: test_face_on_codes_tilted_1_to_3_degrees)."""
+    width, height = size
     m = np.array([list(r) for r in segno.make(text, error="m", micro=False).matrix], np.uint8)
     n, q = m.shape[0], 4
     code = np.kron(np.pad(1 - m, q, constant_values=1), np.ones((scale, scale), np.uint8)) * 255
     ideal, _ = cv2.projectPoints(pose.object_points(side), rvec, tvec, K, np.zeros(5))
     a, b = q * scale - 0.5, (q + n) * scale - 0.5
     M = cv2.getPerspectiveTransform(np.float32([[a, a], [b, a], [b, b], [a, b]]),
-                                    ideal.reshape(4, 2).astype(np.float32))
-    frame = cv2.warpPerspective(code, M, (W, H), flags=cv2.INTER_LINEAR, borderValue=190)
+                                    ((ideal.reshape(4, 2) + 0.5) * supersample - 0.5).astype(np.float32))
+    frame = cv2.warpPerspective(code, M, (width * supersample, height * supersample), flags=cv2.INTER_LINEAR,
+                                borderValue=190)
+    if supersample > 1:
+        frame = cv2.resize(frame, (width, height), interpolation=cv2.INTER_AREA)
     if D is not None:
-        xs, ys = np.meshgrid(np.arange(W, dtype=np.float32), np.arange(H, dtype=np.float32))
+        xs, ys = np.meshgrid(np.arange(width, dtype=np.float32), np.arange(height, dtype=np.float32))
         und = cv2.undistortPoints(np.stack([xs.ravel(), ys.ravel()], 1).reshape(-1, 1, 2), K, D, P=K)
-        und = und.reshape(H, W, 2)
+        und = und.reshape(height, width, 2)
         frame = cv2.remap(frame, und[..., 0], und[..., 1], cv2.INTER_LINEAR, borderValue=190)
     return frame, ideal.reshape(4, 2), n
 
@@ -212,6 +219,89 @@ def test_refinement_through_a_wide_angle_lens(numpy_reader):
     for tilt, corner, rot in got:
         assert corner < 0.75 and rot < 1.0, (tilt, corner, rot)
     print(f"\nworst corner {max(g[1] for g in got):.2f} px, worst orientation {max(g[2] for g in got):.2f} deg")
+
+
+# ---- codes facing the camera (a dock marker square to it: no pose, or one 14 degrees off) ---------------
+FACE_K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
+# lateral offsets (m) by distance: the issue's (0.1, 0), (-0.12, 0.08) and (0, 0.15); at 0.3 m the 400 px
+# code fills the frame and at 0.6 m (0, 0.15) leaves it, so smaller ones there
+FACE_OFFSETS = {0.3: [(0.0, 0.0), (0.03, 0.0), (-0.03, 0.01), (0.0, 0.015)],
+                0.6: [(0.0, 0.0), (0.1, 0.0), (-0.12, 0.08), (0.0, 0.1)],
+                1.2: [(0.0, 0.0), (0.1, 0.0), (-0.12, 0.08), (0.0, 0.15)]}
+
+
+def _rotation_error(rvec, quaternion) -> float:
+    R_true, _ = cv2.Rodrigues(np.asarray(rvec, float))
+    R = pose.quaternion_to_rotation(quaternion)
+    return float(np.degrees(np.arccos(np.clip((np.trace(R_true.T @ R) - 1) / 2, -1, 1))))
+
+
+def _face_on(reader, z, turns, supersample):
+    """Failures (case, distance error %, orientation error deg; None: no pose) of 0.2 m codes at distance z
+    and each offset, turned by each of `turns` (facing's degrees), and the worst distance and orientation
+    errors; f = 600 px, 640x480."""
+    cam = pose.CameraModel(K=FACE_K, D=np.zeros(5), width=640, height=480)
+    bad, worst = [], [0.0, 0.0]
+    for (x, y), turn in itertools.product(FACE_OFFSETS[z], turns):
+        rvec, tvec = facing(*turn), np.array([x, y, z])
+        text = f"dock {z} {x} {y} {turn}"
+        frame, _, _ = render_at_pose(text, 0.2, rvec, tvec, K=FACE_K, size=(640, 480), supersample=supersample)
+        codes = reader.decode(frame)
+        assert [c.text for c in codes] == [text]
+        found = pose.code_pose(codes[0], 0.2, cam, frame)
+        if found is None:
+            bad.append((text, None, None))
+            continue
+        dist = 100 * abs(np.linalg.norm(found.tvec) / np.linalg.norm(tvec) - 1)
+        rot = _rotation_error(rvec, found.quaternion)
+        worst = [max(worst[0], dist), max(worst[1], rot)]
+        if not (dist < 0.25 and rot < 0.5):
+            bad.append((text, round(dist, 3), round(rot, 2)))
+    return bad, worst
+
+
+@pytest.mark.parametrize("z", sorted(FACE_OFFSETS))
+def test_face_on_codes(numpy_reader, z):
+    """Codes square to the camera (the issue's render: one point sample a pixel), turned in their plane:
+    a pose every time, its distance within 0.25 % and its orientation within 0.5 degrees."""
+    turns = [(0, 0, 0), (0, 0, 90), (0, 0, 180)] + ([(0, 0, 30)] if z > 0.3 else [])   # 0.3 m: 30 leaves the frame
+    bad, worst = _face_on(numpy_reader, z, turns, supersample=1)
+    print(f"\nz {z}: worst distance {worst[0]:.3f} %, orientation {worst[1]:.2f} deg")
+    assert not bad, bad
+
+
+@pytest.mark.parametrize("z, supersample", [(0.3, 1), (0.6, 1), (0.3, 4), (0.6, 4), (1.2, 4)])
+def test_face_on_codes_tilted_1_to_3_degrees(numpy_reader, z, supersample):
+    """The same tilted 1-3 degrees. At 1.2 m a 0.5 degree tilt moves the 100 px code's corners by 0.04 px,
+    less than the steps (up to 0.25 px) that one point sample a pixel leaves along edges nearly square to
+    the pixel grid (up to 3.6 degrees there): at 1.2 m only as a sensor sees it, each pixel the mean of
+    4x4 samples."""
+    turns = [(1, 0, 0), (0, -2, 0), (2, 2, 0), (-3, 1, 0), (1, 1, 90), (2, 0, 180)]
+    bad, worst = _face_on(numpy_reader, z, turns + ([(0, 3, -20)] if z > 0.3 else []), supersample)
+    print(f"\nz {z}, {supersample}x{supersample} samples a pixel: worst distance {worst[0]:.3f} %, "
+          f"orientation {worst[1]:.2f} deg")
+    assert not bad, bad
+
+
+def test_mirrored_codes_face_away(numpy_reader):
+    """A code seen in a mirror (the frame flipped left to right) gets the mirror image's pose, its z axis
+    away from the camera (docs/ros.md), face-on too: in front of a mirror the pose is no half-turn."""
+    K0 = np.array([[600.0, 0.0, 319.5], [0.0, 600.0, 239.5], [0.0, 0.0, 1.0]])   # the flip keeps the centre
+    cam = pose.CameraModel(K=K0, D=np.zeros(5), width=640, height=480)
+    M = np.diag([-1.0, 1.0, 1.0])
+    for turn in [(0, 0, 0), (0, 0, 90), (2, 1, 0), (20, 10, 30)]:
+        rvec, tvec = facing(*turn), np.array([0.05, 0.02, 0.7])
+        frame, _, _ = render_at_pose(f"mirror {turn}", 0.2, rvec, tvec, K=K0, size=(640, 480))
+        frame = np.ascontiguousarray(frame[:, ::-1])
+        codes = numpy_reader.decode(frame)
+        assert [c.text for c in codes] == [f"mirror {turn}"] and codes[0].mirrored
+        found = pose.code_pose(codes[0], 0.2, cam, frame)
+        R_true, _ = cv2.Rodrigues(rvec)
+        R_mirror = np.c_[M @ R_true[:, :2], -M @ R_true[:, 2]]
+        R = pose.quaternion_to_rotation(found.quaternion)
+        rot = np.degrees(np.arccos(np.clip((np.trace(R_mirror.T @ R) - 1) / 2, -1, 1)))
+        assert np.linalg.norm(found.tvec - M @ tvec) < 0.0025 * np.linalg.norm(tvec), (turn, found.tvec)
+        assert rot < 0.5 and R[:, 2] @ found.tvec > 0, (turn, rot)
 
 
 # ---- camera_info YAML and the command line ---------------------------------------------------------------
