@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .pose_edges import refine_corners, undistort
+from .pose_edges import distort, refine_corners, undistort
 
 # Corner uncertainty (px, one sigma) for the covariance, when the fit itself leaves less.
 MIN_PIXEL_SIGMA = 0.5
@@ -109,6 +109,7 @@ class Pose:
     quaternion: np.ndarray       # (4,) x, y, z, w
     covariance: np.ndarray       # 6x6: x, y, z, rotations about the camera's x, y, z (ROS order)
     reprojection_px: float       # RMS corner reprojection error
+    corners: np.ndarray | None = None   # (4, 2) the refined corners, in the input's convention; None: not refined
 
 
 def object_points(side: float) -> np.ndarray:
@@ -122,12 +123,14 @@ def solve(corners_edge, side: float, camera: CameraModel, grey: np.ndarray | Non
 
     With the grey image and the module count the corners are refined first (refine_corners): the
     reader's fourth corner, which has no finder pattern, is often a pixel or more off, and a 1 px error
-    on a 150 px code tilts the pose by about a degree.
+    on a 150 px code tilts the pose by about a degree. The refined corners come back in Pose.corners,
+    pixel-edge coordinates of the (distorted) input image like corners_edge.
     None when the fit fails, lies behind the camera, or does not reproject within max_reprojection_px."""
     if not side > 0:
         return None
     corners = np.asarray(corners_edge, np.float64).reshape(4, 2) - 0.5      # pixel centres at integers
     img = undistort(corners, camera)
+    refined = None
     if grey is not None and modules >= 21:
         refined = refine_corners(grey, corners, modules, inverted, camera)
         if refined is not None:
@@ -143,7 +146,7 @@ def solve(corners_edge, side: float, camera: CameraModel, grey: np.ndarray | Non
     rvec, _ = cv2.Rodrigues(R)
     cov = _covariance(obj, R, tvec, pinhole, max(err, MIN_PIXEL_SIGMA))
     return Pose(rvec=rvec.ravel(), tvec=tvec, quaternion=rotation_to_quaternion(R), covariance=cov,
-                reprojection_px=err)
+                reprojection_px=err, corners=None if refined is None else distort(refined, camera) + 0.5)
 
 
 # Rx(180): a turn of the square onto itself that flips its face (_solve_square's G).

@@ -221,6 +221,24 @@ def test_refinement_through_a_wide_angle_lens(numpy_reader):
     print(f"\nworst corner {max(g[1] for g in got):.2f} px, worst orientation {max(g[2] for g in got):.2f} deg")
 
 
+@pytest.mark.parametrize("D", [None, np.array([-0.22, 0.07, 0.0008, -0.0004, 0.0])], ids=["pinhole", "wide angle"])
+def test_pose_corners_are_the_refined_corners(numpy_reader, D):
+    """Pose.corners: the corners the pose was fitted to, in the reader's convention (pixel edges of the raw
+    image), nearer the true corners than the reader's on every tilted render; None without the image."""
+    cam = pose.CameraModel(K=K, D=np.zeros(5) if D is None else D, width=W, height=H)
+    for text, rvec, tvec in TILTED.values():
+        frame, truth, n = render_at_pose(text, 0.1, rvec, np.array(tvec), D=D)
+        truth = pose.distort(truth, cam)                     # the raw image's corners
+        code = numpy_reader.decode(frame)[0]
+        found = pose.code_pose(code, 0.1, cam, frame)
+        assert found.corners.shape == (4, 2)
+        refined = np.linalg.norm(found.corners - 0.5 - truth, axis=1).max()
+        reader = np.linalg.norm(np.asarray(code.corners) - 0.5 - truth, axis=1).max()
+        print(f"\n{text}: worst corner {refined:.2f} px (the reader's {reader:.2f})")
+        assert refined < 0.5 and refined < reader, (refined, reader)
+        assert pose.code_pose(code, 0.1, cam).corners is None
+
+
 # ---- codes facing the camera (a dock marker square to it: no pose, or one 14 degrees off) ---------------
 FACE_K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
 # lateral offsets (m) by distance: the issue's (0.1, 0), (-0.12, 0.08) and (0, 0.15); at 0.3 m the 400 px
