@@ -5,7 +5,9 @@ string text                     # payload as text (ZBar's charset handling; inva
 uint8[] data                    # exact payload bytes
 geometry_msgs/Point[4] corners  # outer corners of the symbol in the code's own order: top-left, top-right,
                                 # bottom-right, bottom-left (top-left = the finder pattern diagonal to the
-                                # corner without one), whatever the code's rotation in the image
+                                # corner without one), whatever the code's rotation in the image; with a
+                                # pose (pose_valid, ~refine_corners) the corners it was fitted to, refined
+                                # on the code's edges (the reader's fourth corner has no finder to measure)
 geometry_msgs/Point center      # intersection of the diagonals
 bool inverted                   # light modules on a dark background
 bool mirrored                   # the code was read from its mirror image

@@ -235,6 +235,11 @@ def test_pose_from_camera_info_and_tf_frame(pose_node, case):
     print(f"\n{case}: translation error {100 * dist_err:.3f} %, rotation error {rot_err:.3f} deg")
     assert dist_err < 0.01, f"translation {t.round(4)} vs {tvec}: {100 * dist_err:.2f} % of the distance"
     assert rot_err < 1.0, f"rotation off by {rot_err:.2f} deg"
+    # the corners published with a pose are those it was fitted to, refined (pixel edges: +0.5 from centres)
+    truth, _ = cv2.projectPoints(np.array([[-side / 2, side / 2, 0], [side / 2, side / 2, 0], [side / 2, -side / 2, 0],
+                                           [-side / 2, -side / 2, 0]]), rvec, tvec, K, D_RAW)
+    got = np.array([[c.x, c.y] for c in code.corners])
+    assert np.abs(got - (truth.reshape(4, 2) + 0.5)).max() < 0.5, got - truth.reshape(4, 2) - 0.5
     cov = np.array(code.pose.covariance).reshape(6, 6)
     assert np.all(np.diag(cov) > 0) and np.allclose(cov, cov.T)
     assert np.sqrt(cov[2, 2]) < 0.02              # depth uncertainty: centimetres at most here

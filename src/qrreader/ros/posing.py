@@ -6,7 +6,10 @@ cameras (test_extras.py test_two_nodes_publish_distinct_tf_frames).
 """
 from __future__ import annotations
 
+from geometry_msgs.msg import Point
+
 from qrreader import pose
+from qrreader.geometry import diagonal_intersection
 
 
 def frame_scope(node, header) -> str:
@@ -50,6 +53,12 @@ def fill_poses(node, codes, out, image, header):
         pp.orientation.x, pp.orientation.y, pp.orientation.z, pp.orientation.w = (float(v) for v in
                                                                                   found.quaternion)
         m.pose.covariance = [float(v) for v in found.covariance.ravel()]
+        if found.corners is not None:
+            # the corners the pose was fitted to, refined on the code's edges: the reader's fourth corner has no
+            # finder and can be pixels off (test_extras.py: 3.4 px on a tilted render)
+            m.corners = [Point(float(x), float(y), 0.0) for x, y in found.corners]
+            cx, cy = diagonal_intersection(found.corners)
+            m.center = Point(float(cx), float(cy), 0.0)
         if node.tf is not None and header.frame_id:
             m.child_frame_id = names[i]
     return poses
