@@ -82,12 +82,14 @@ def master(log_dir: Path, caller: str):
 
 
 @contextlib.contextmanager
-def node(log_path: Path, node_name: str, node_args: list[str]):
-    """The qrreader node as /node_name with node_args (remappings, _params), against the master of the
-    environment; yields (Popen, pid) once it answers getPid. Log: log_path. Stops it on exit."""
+def node(log_path: Path, node_name: str, node_args: list[str], command=None):
+    """The qrreader node (or `command`, a list: another node, e.g. bench/peer_node.py) as /node_name with node_args
+    (remappings, _params), against the master of the environment; yields (Popen, pid) once it answers getPid.
+    Log: log_path. Stops it on exit."""
     import rospy
+    command = list(command or ["rosrun", "qrreader", "qrreader_node"])
     with open(log_path, "w") as log:
-        proc = subprocess.Popen(["rosrun", "qrreader", "qrreader_node", f"__name:={node_name}", *node_args],
+        proc = subprocess.Popen([*command, f"__name:={node_name}", *node_args],
                                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             pid = None

@@ -12,6 +12,8 @@ header stamp (the node copies the image's stamp).
     python -m bench.throughput --seconds 20 --backends opencl --encodings bgr8,mono8 --json out/throughput.json
     python -m bench.throughput --photos ../shared/data/boofcv_qr_v3_dev --seconds 20 --backends default \
         --node-param effort=balanced                              # real photos fitted to 1920x1080, in turn
+    python -m bench.throughput --photos ../shared/data/boofcv_qr_v3_dev --seconds 20 --backends default \
+        --efforts fast,balanced,thorough --peers zxingcpp         # each level, then the zxing-cpp node (issue 30)
 
 With --photos DIR the frames are real photos (the first --photo-limit, fitted to --size as bench/front.py fits
 them: INTER_AREA, never up, so a 4:3 photo is 1440x1080), published in turn; their texts are not known, so
@@ -151,9 +153,10 @@ def run_one(templates, pid, alive, diag, rate, frames, warmup):
         w = Soak("/tp/image", "/tp/qr_codes", pid, warmup, rate, alive=alive, templates=templates, real_stamps=True)
         w.run()
         w.close()
-    diag.wait_for_update()
-    before = diag.counters()
-    decode_from, latency_from = len(diag.decode_ms), len(diag.latency_ms)
+    if diag is not None:
+        diag.wait_for_update()
+        before = diag.counters()
+        decode_from, latency_from = len(diag.decode_ms), len(diag.latency_ms)
     load0 = os.getloadavg()
     s = Soak("/tp/image", "/tp/qr_codes", pid, frames, rate, alive=alive, templates=templates, real_stamps=True)
 
@@ -162,19 +165,23 @@ def run_one(templates, pid, alive, diag, rate, frames, warmup):
 
     rep = s.run(progress)
     s.close()
+    rep.pop("rss_series", None)
+    rep["loadavg_start"] = [round(v, 2) for v in load0]
+    rep["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
+    if diag is None:                        # a peer node: no /diagnostics
+        rep["node_counters"] = {k: None for k in list(COUNTERS) + ["lost_before_callback"]}
+        rep["node_decode_ms_median_of_5s_windows"] = rep["node_latency_ms_median_of_5s_windows"] = None
+        return rep
     diag.wait_for_update()
     time.sleep(0.3)
     diag.wait_for_update()
     after = diag.counters()
-    rep.pop("rss_series", None)
     rep["node_counters"] = {k: after[k] - before[k] for k in after}
     rep["node_counters"]["lost_before_callback"] = rep["frames_published"] - rep["node_counters"]["received"]
     dec = diag.decode_ms[decode_from:]
     rep["node_decode_ms_median_of_5s_windows"] = round(float(np.median(dec)), 1) if dec else None
     lat = diag.latency_ms[latency_from:]    # the node's own: stamp -> its publish call
     rep["node_latency_ms_median_of_5s_windows"] = round(float(np.median(lat)), 1) if lat else None
-    rep["loadavg_start"] = [round(v, 2) for v in load0]
-    rep["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
     return rep
 
 
@@ -226,6 +233,11 @@ def main(argv=None) -> int:
     ap.add_argument("--drift", type=float, default=2.0, help="with --hold: px a held photo moves a frame (default 2)")
     ap.add_argument("--node-param", action="append", default=[], metavar="KEY=VALUE",
                     help="a private parameter of the node (_KEY:=VALUE), e.g. effort=balanced; repeatable")
+    ap.add_argument("--efforts", default="",
+                    help="comma list of ~effort values: each backend's node once per effort (default: the node's own)")
+    ap.add_argument("--peers", default="",
+                    help="comma list of peer nodes run after ours on the same frames: zxingcpp, pyzbar (bench/peer_node.py: "
+                         "the rospy node a user could write instead)")
     ap.add_argument("--encodings", default="bgr8", help="comma list of bgr8, rgb8, mono8")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--log-dir", type=Path, default=Path("/tmp/qrreader-throughput"))
@@ -252,16 +264,26 @@ def main(argv=None) -> int:
                                                          args.drift)
         else:
             templates = {e: make_templates(w, h, e) for e in args.encodings.split(",")}
-        for backend in args.backends.split(","):
-            log = args.log_dir / f"node-{backend}.log"
-            node_args = ["image:=/tp/image", "qr_codes:=/tp/qr_codes", "_stats_period:=0",
-                         "_use_camera_info:=false"] + ([] if backend == "default" else [f"_backend:={backend}"])
-            node_args += node_params
-            with rosproc.node(log, NODE, node_args) as (node, pid):
+        runs = [(b, e) for b in args.backends.split(",") if b for e in (args.efforts.split(",") if args.efforts else [""])]
+        runs += [(f"peer:{p}", "") for p in args.peers.split(",") if p]
+        for backend, effort in runs:
+            label = backend + (f" {effort}" if effort else "")
+            log = args.log_dir / f"node-{label.replace(' ', '-').replace(':', '-')}.log"
+            peer = backend[5:] if backend.startswith("peer:") else None
+            node_args = ["image:=/tp/image", "qr_codes:=/tp/qr_codes"]
+            if peer:
+                command, node_args = [sys.executable, "-m", "bench.peer_node"], node_args + [f"_reader:={peer}"]
+            else:
+                command = None
+                node_args += ["_stats_period:=0", "_use_camera_info:=false"] + node_params
+                node_args += [] if backend == "default" else [f"_backend:={backend}"]
+                node_args += [f"_effort:={effort}"] if effort else []
+            with rosproc.node(log, NODE, node_args, command) as (node, pid):
                 for enc, tpl in templates.items():
-                    print(f"{backend} {enc}: {frames} frames {args.size} at {args.rate:g} Hz", file=sys.stderr)
-                    rep = run_one(tpl, pid, lambda: node.poll() is None, diag, args.rate, frames, args.warmup)
-                    rep.update(backend=backend, node_backend=rosproc.node_backend(log), encoding=enc,
+                    print(f"{label} {enc}: {frames} frames {args.size} at {args.rate:g} Hz", file=sys.stderr)
+                    rep = run_one(tpl, pid, lambda: node.poll() is None, diag if not peer else None, args.rate,
+                                  frames, args.warmup)
+                    rep.update(backend=label, node_backend=peer or rosproc.node_backend(log), encoding=enc,
                                size=args.size, node_alive=node.poll() is None)
                     if args.photos:
                         rep.update(photos=len(tpl) // args.hold, hold=args.hold, drift=args.drift,
