@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 import os
 import subprocess
 import sys
@@ -147,8 +148,10 @@ class Diagnostics:
         self.sub.unregister()
 
 
-def run_one(templates, pid, alive, diag, rate, frames, warmup):
-    """One replay (after a warm-up replay that is not counted); Soak's report plus the node's counters."""
+def run_one(templates, pid, alive, diag, rate, frames, warmup, hold=1):
+    """One replay (after a warm-up replay that is not counted); Soak's report plus the node's counters, and the
+    codes seen per scene (a run of `hold` frames of one photo: what a robot sees while the codes are in view; each
+    text counted as often as one of the scene's frames held it)."""
     if warmup:
         w = Soak("/tp/image", "/tp/qr_codes", pid, warmup, rate, alive=alive, templates=templates, real_stamps=True)
         w.run()
@@ -165,6 +168,11 @@ def run_one(templates, pid, alive, diag, rate, frames, warmup):
 
     rep = s.run(progress)
     s.close()
+    scenes = {}
+    for i, (_, _, texts) in s.results.items():      # a text as often as one frame of the scene held it
+        scenes[i // hold] = scenes.get(i // hold, Counter()) | Counter(texts)
+    rep["scenes"] = -(-frames // hold)
+    rep["codes_seen_in_scenes"] = sum(sum(v.values()) for v in scenes.values())
     rep.pop("rss_series", None)
     rep["loadavg_start"] = [round(v, 2) for v in load0]
     rep["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
@@ -200,7 +208,7 @@ def summary(rep):
             f"({rep['rate_processed_hz']} Hz), {rep['dropped']} dropped (node: {n['received']} received, "
             f"{n['dropped']} dropped in its mailbox, {n['lost_before_callback']} never reached it); latency "
             f"stamp->arrival p50 {lat['p50']} / p90 {lat['p90']} / p99 {lat['p99']} / max {lat['max']} ms; "
-            f"codes {codes_cell(rep)}; "
+            f"codes {codes_cell(rep)}, {rep['codes_seen_in_scenes']} seen in {rep['scenes']} scenes; "
             f"node CPU {rep['node_cpu_pct']} %, publisher CPU {rep['publisher_cpu_pct']} %, decode "
             f"{rep['node_decode_ms_median_of_5s_windows']} ms, node's own latency (stamp->publish) "
             f"{rep['node_latency_ms_median_of_5s_windows']} ms; load {rep['loadavg_start'][0]} -> "
@@ -212,7 +220,7 @@ def table_row(rep):
     return (f"| {rep['backend']} | {rep['encoding']} | {rep['frames_published']} | {rep['rate_processed_hz']} Hz | "
             f"{rep['dropped']} ({100 * rep['dropped'] / max(rep['frames_published'], 1):.0f} %) | "
             f"{lat['p50']} / {lat['p90']} / {lat['p99']} / {lat['max']} ms | {codes_cell(rep)} | "
-            f"{rep['node_cpu_pct']} % | "
+            f"{rep['codes_seen_in_scenes']} in {rep['scenes']} | {rep['node_cpu_pct']} % | "
             f"{rep['loadavg_start'][0]} / {rep['loadavg_end'][0]} |")
 
 
@@ -282,7 +290,7 @@ def main(argv=None) -> int:
                 for enc, tpl in templates.items():
                     print(f"{label} {enc}: {frames} frames {args.size} at {args.rate:g} Hz", file=sys.stderr)
                     rep = run_one(tpl, pid, lambda: node.poll() is None, diag if not peer else None, args.rate,
-                                  frames, args.warmup)
+                                  frames, args.warmup, args.hold)
                     rep.update(backend=label, node_backend=peer or rosproc.node_backend(log), encoding=enc,
                                size=args.size, node_alive=node.poll() is None)
                     if args.photos:
@@ -296,8 +304,8 @@ def main(argv=None) -> int:
     print(json.dumps(out, indent=1))
     print(f"\ncommit {commit}, {os.cpu_count()} CPUs, load {out['loadavg_start']} -> {out['loadavg_end']}")
     print("| backend | encoding | frames | processed | dropped | latency p50 / p90 / p99 / max | codes read | "
-          "node CPU | load start / end |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "codes seen in scenes | node CPU | load start / end |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for rep in out["runs"]:
         print(table_row(rep))
     for rep in out["runs"]:

@@ -22,7 +22,7 @@ effort: "balanced"          # how much work a frame gets (qrreader.options.EFFOR
 decoder: "grid"             # grid: each located code's sampled module grid read by the grid decoder (Reed-
                             # Solomon decides), ZBar only on crops whose grids do not read; zbar: every
                             # rendering to ZBar (the thesis's route)
-deadline_ms: 100.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
+deadline_ms: 250.0          # [ms] per frame: no new pass, triplet or ZBar call starts after this long, and
                             # the frame is published with what it read (counted as cut short); 0 = none
 track: true                 # read the previous frame's codes first at their corners (one ZBar call each
                             # while a code stays within its quiet zone; its corners then come from this

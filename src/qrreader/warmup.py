@@ -4,7 +4,8 @@ its first call, so a node's or a CLI's first frame would pay for all of them (RE
     >>> qrreader.warm_up(reader)     # seconds it took; the node and the CLI call it at start
 
 It reads a version 2 code drawn from the grid below (no encoder needed), and the same code with errors, through
-the reader's own backend, then runs the registration and the sharpest-fourth-corner search once on it.
+the reader's own backend, then runs the registration, the refit's and the sharpest-fourth-corner search once on it, and the
+dense-scene nearest-pattern search.
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ def picture(modules: np.ndarray) -> np.ndarray:
 def warm_up(reader=None) -> float:
     """Compile (or load) every compiled stage by reading the warm-up code; seconds spent. RuntimeError when the
     code does not read (a broken install: better at start than at the first frame)."""
-    from . import sampling
+    from . import grouping, sampling
     from .qr import read_grid
     from .reader import Reader
     from .rectify import sample_grid
@@ -63,5 +64,9 @@ def warm_up(reader=None) -> float:
     corners = np.array([[lo, lo], [hi, lo], [hi + 3, hi + 2], [lo, hi]], np.float64)
     grey = picture(m)
     sample_grid(grey, corners, 25, register=True)
+    sample_grid(grey, corners, 25, register=True, fourth_only=True)
     sampling.sharpest_fourth(grey, corners, 25, 1.5, 0.5)
+    # the dense-scene search (more than grouping.EXHAUSTIVE patterns), which the warm-up code does not reach
+    pts = np.array([[10, 10], [60, 10], [10, 60]], np.float32)
+    grouping.nearest_thirds_compiled(pts, pts[:1] + 5, np.zeros(1, np.int64), np.ones(1, np.int64), np.ones(1) * 9)
     return time.perf_counter() - t0

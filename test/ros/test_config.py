@@ -47,7 +47,7 @@ def test_dynamic_reconfigure_config_is_built_from_the_table():
 
 def test_reader_keywords_and_choices():
     kw = params.reader_kwargs(dict(node.DEFAULTS, window=41, device=""))
-    assert kw == {"effort": "balanced", "decoder": "grid", "deadline_ms": 100.0, "track": True, "backend": "auto",
+    assert kw == {"effort": "balanced", "decoder": "grid", "deadline_ms": 250.0, "track": True, "backend": "auto",
                   "device": None, "window": 41, "C": 10}
     assert "deadline_ms" not in params.reader_kwargs(dict(node.DEFAULTS, deadline_ms=0.0))   # 0: none
     params.check_choices(node.DEFAULTS)

@@ -63,7 +63,8 @@ def test_repository_in_a_user_workspace_builds_and_launches(tmp_path, roscore):
     reader.start()
     master = rosgraph.Master("/test_install")
     try:
-        deadline = time.monotonic() + 60
+        # a fresh workspace compiles every Numba function before the first frame: 41-47 s on the 2-core VM
+        deadline = time.monotonic() + 180
         up = False
         while time.monotonic() < deadline and launch.poll() is None and not up:
             pubs, subs, _ = master.getSystemState()

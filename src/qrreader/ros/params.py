@@ -51,7 +51,7 @@ TABLE = [
       "decoder (Reed-Solomon decides), ZBar only on crops whose grids do not read; `zbar`: every rendering to ZBar "
       "(the thesis's route)", rc=1, reader=True,
       choices=(("grid", "the grid decoder, ZBar on crops its grids miss"), ("zbar", "ZBar on every rendering"))),
-    P("deadline_ms", 100.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
+    P("deadline_ms", 250.0, "detector", "ms", "per frame: no new pass, triplet or ZBar call starts after this "
       "long, and the frame is published with what it read (counted as cut short); 0 = none",
       rc=1, lo=0.0, hi=10000.0, reader=True, unset=0.0, omit_unset=True),
     P("track", True, "detector", "-", "read the previous frame's codes first at their corners (one ZBar call "
