@@ -12,7 +12,8 @@ from qrreader.ros import bag
 BRIDGE = CvBridge()
 
 
-def test_images_to_bag_and_back(tmp_path):
+@pytest.mark.parametrize("writer", ["rosbag", "rosbags"])
+def test_images_to_bag_and_back(tmp_path, writer):
     rng = np.random.default_rng(1)
     frames = [rng.integers(0, 256, (48, 64, 3), dtype=np.uint8) for _ in range(3)]
     paths = []
@@ -21,7 +22,7 @@ def test_images_to_bag_and_back(tmp_path):
         cv2.imwrite(str(paths[-1]), f)
     out = tmp_path / "out.bag"
     assert bag.main([str(tmp_path), "-o", str(out), "--rate", "4", "--topic", "/cam/image_raw",
-                     "--frame-id", "cam", "--start", "1.0"]) == 0
+                     "--frame-id", "cam", "--start", "1.0", "--writer", writer]) == 0
     msgs = list(rosbag.Bag(str(out)).read_messages())
     assert [t for t, _, _ in msgs] == ["/cam/image_raw"] * 3
     for i, ((_, m, t), f) in enumerate(zip(msgs, frames)):
@@ -30,16 +31,18 @@ def test_images_to_bag_and_back(tmp_path):
         assert np.array_equal(BRIDGE.imgmsg_to_cv2(m, "passthrough"), f)
 
 
-def test_mono_and_compressed(tmp_path):
+@pytest.mark.parametrize("writer", ["rosbag", "rosbags"])
+def test_mono_and_compressed(tmp_path, writer):
     frame = np.random.default_rng(2).integers(0, 256, (40, 30, 3), dtype=np.uint8)
     cv2.imwrite(str(tmp_path / "a.png"), frame)
     out = tmp_path / "mono.bag"
-    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--mono"]) == 0
+    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--mono", "--writer", writer]) == 0
     (_, m, _), = rosbag.Bag(str(out)).read_messages()
     assert m.encoding == "mono8"
     assert np.array_equal(BRIDGE.imgmsg_to_cv2(m), cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
     out = tmp_path / "png.bag"
-    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--compressed", "--format", "png"]) == 0
+    assert bag.main([str(tmp_path / "a.png"), "-o", str(out), "--compressed", "--format", "png",
+                     "--writer", writer]) == 0
     (topic, m, _), = rosbag.Bag(str(out)).read_messages()
     assert topic == "/camera/image_raw/compressed" and m.format == "png"
     assert np.array_equal(BRIDGE.compressed_imgmsg_to_cv2(m), frame)
@@ -81,3 +84,19 @@ def test_bad_loop_or_rate_is_a_usage_error(tmp_path, args, capsys):
         bag.main([str(tmp_path / "a.png"), "-o", str(tmp_path / "x.bag")] + args)
     assert exc.value.code == 2 and args[0] in capsys.readouterr().err
     assert not (tmp_path / "x.bag").exists()
+
+
+def test_a_ros_machine_without_rosbags_writes_with_rosbag(tmp_path):
+    """issue 30: after catkin_make, `python3 -m qrreader.ros.bag` failed on the missing pip package rosbags; with ROS's
+    rosbag importable it needs none (auto), and --writer rosbags says what is missing."""
+    import subprocess
+    import sys
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((20, 20, 3), np.uint8))
+    probe = ("import sys; sys.modules['rosbags'] = None\n"
+             "from qrreader.ros import bag\n"
+             f"sys.exit(bag.main([{str(tmp_path / 'a.png')!r}, '-o', {str(tmp_path / 'x.bag')!r}] + sys.argv[1:]))\n")
+    ok = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert rosbag.Bag(str(tmp_path / "x.bag")).get_message_count() == 1
+    bad = subprocess.run([sys.executable, "-c", probe, "--writer", "rosbags"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "rosbags" in bad.stderr
