@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import njit
 from .scan import Hits
 
 MAX_CLUSTERS = 3000   # per direction; the strongest kept (textures can make many)
@@ -101,74 +102,78 @@ def chord_module(dark: np.ndarray, x: float, y: float, d, pol: int, m: float):
     return float(unit)
 
 
-def _connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Connected components of an undirected graph given by edge lists, by min-label propagation with
-    pointer jumping (vectorized; converges in a few rounds for the short chains clusters make)."""
-    labels = np.arange(n)
-    if len(a) == 0:
-        return labels
-    while True:
-        m = np.minimum(labels[a], labels[b])
-        new = labels.copy()
-        np.minimum.at(new, a, m)
-        np.minimum.at(new, b, m)
-        new = new[new]
-        new = new[new]
-        if np.array_equal(new, labels):
-            return labels
-        labels = new
-
-
 def cluster_hits(h: Hits) -> Clusters:
+    """The hits of one scan direction grouped into clusters: a hit joins the nearest hit to its left within a module
+    on each of the next two lines, of the same polarity and a similar total width (perspective changes it slowly
+    from line to line); each cluster's mean centre, mean line, first and last line, mean width, count."""
     n = len(h)
     if n == 0:
         z = np.zeros(0)
         return Clusters(z, z, z, z, z, z, np.zeros(0, np.uint8))
-    line = h.line.astype(np.int64)
-    pos2 = h.pos2.astype(np.int64)
-    width = h.width.astype(np.int64)
-    pol = h.pol.astype(np.int64)
-    span = int(pos2.max()) + 4 * int(width.max()) + 8
-    nlines = int(line.max()) + 4
-    key = (pol * nlines + line) * span + pos2          # sorted order of hits: pol, line, position
-    order = np.argsort(key, kind="stable")
+    f = np.ascontiguousarray
+    out = _cluster_rows(f(h.line, np.int64), f(h.pos2, np.int64), f(h.width, np.int64), f(h.pol, np.int64))
+    return Clusters(*out[:6], out[6].astype(np.uint8))
+
+
+@njit
+def _cluster_rows(line, pos2, width, pol):
+    """cluster_hits compiled: the hits sorted by (polarity, line, position), for each the first hit at or right of
+    its position - one module on the next two lines (binary searches), joined by union-find under the smallest
+    index (the labels the NumPy min-propagation gave), the sums in hit order (test_finders.py compares both)."""
+    n = len(line)
+    span = pos2.max() + 4 * width.max() + 8
+    nlines = line.max() + 4
+    key = (pol * nlines + line) * span + pos2
+    order = np.argsort(key, kind="mergesort")
     skey = key[order]
-    a_list, b_list = [], []
-    tol2 = np.maximum(2, (2 * width) // 7)              # one module, in half pixels
-    stol2 = tol2[order]
+    root = np.arange(n)
+
+    def find(i):
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
     for dl in (1, 2):
-        # searched in sorted order (nearly sorted needles: several times faster), results by hit
-        lo = np.empty(n, np.int64)
-        hi = np.empty(n, np.int64)
-        lo[order] = np.searchsorted(skey, skey + (dl * span) - stol2, side="left")
-        hi[order] = np.searchsorted(skey, skey + (dl * span) + stol2, side="right")
-        has = hi > lo
-        i = np.nonzero(has)[0]
-        j = order[lo[has]]                              # nearest-left candidate in the next line(s)
-        # similar total width (perspective changes it slowly from line to line)
-        wi, wj = width[i], width[j]
-        ok = (4 * wj >= 3 * wi) & (4 * wi >= 3 * wj)
-        a_list.append(i[ok])
-        b_list.append(j[ok])
-    a = np.concatenate(a_list)
-    b = np.concatenate(b_list)
-    lab = _connected_labels(n, a, b)
-    present = np.zeros(n, bool)                         # labels -> 0..k-1 in order (np.unique's inverse)
-    present[lab] = True
-    lab = (np.cumsum(present) - 1)[lab]
-    k = lab.max() + 1
-    cnt = np.bincount(lab, minlength=k).astype(np.float64)
-    along = np.bincount(lab, pos2 * 0.5, minlength=k) / cnt
-    across = np.bincount(lab, line, minlength=k) / cnt
-    wmean = np.bincount(lab, width, minlength=k) / cnt
-    lo = np.full(k, np.iinfo(np.int64).max)
-    hi = np.full(k, -1)
-    np.minimum.at(lo, lab, line)
-    np.maximum.at(hi, lab, line)
+        for t in range(n):
+            i = order[t]
+            tol2 = max(2, (2 * width[i]) // 7)          # one module, in half pixels
+            lo = np.searchsorted(skey, skey[t] + dl * span - tol2, side="left")
+            if lo >= n or skey[lo] > skey[t] + dl * span + tol2:
+                continue
+            j = order[lo]                               # nearest-left candidate in the next line(s)
+            if 4 * width[j] >= 3 * width[i] and 4 * width[i] >= 3 * width[j]:
+                ri, rj = find(i), find(j)
+                if ri != rj:
+                    root[max(ri, rj)] = min(ri, rj)
+    lab = np.empty(n, np.int64)
+    index = np.full(n, -1, np.int64)                    # root -> 0..k-1 in the order of the roots
+    k = 0
+    for i in range(n):
+        r = find(i)
+        if r == i:
+            index[i] = k
+            k += 1
+    for i in range(n):
+        lab[i] = index[find(i)]
+    cnt = np.zeros(k)
+    along = np.zeros(k)
+    across = np.zeros(k)
+    wsum = np.zeros(k)
+    lo_line = np.full(k, 9223372036854775807)           # the int64 maximum
+    hi_line = np.full(k, -1)
     cpol = np.zeros(k, np.int64)
-    cpol[lab] = pol
-    return Clusters(along, across, lo.astype(np.float64), hi.astype(np.float64), wmean, cnt,
-                    cpol.astype(np.uint8))
+    for i in range(n):
+        c = lab[i]
+        cnt[c] += 1.0
+        along[c] += pos2[i] * 0.5
+        across[c] += line[i]
+        wsum[c] += width[i]
+        lo_line[c] = min(lo_line[c], line[i])
+        hi_line[c] = max(hi_line[c], line[i])
+        cpol[c] = pol[i]
+    return (along / cnt, across / cnt, lo_line.astype(np.float64), hi_line.astype(np.float64), wsum / cnt, cnt,
+            cpol)
 
 
 def _keep_plausible(c: Clusters) -> Clusters:

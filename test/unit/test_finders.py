@@ -1,0 +1,137 @@
+"""Stage 3's clustering (finders.cluster_hits, compiled) against the NumPy version it replaced, on the hits of real
+scans, and compiled against interpreted (NUMBA_DISABLE_JIT=1)."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from qrreader.finders import cluster_hits, find_patterns
+from qrreader.scan import scan
+from qrreader.threshold import threshold
+
+from conftest import render
+
+
+def _connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Connected components of an undirected graph given by edge lists, by min-label propagation with
+    pointer jumping (vectorized; converges in a few rounds for the short chains clusters make)."""
+    labels = np.arange(n)
+    if len(a) == 0:
+        return labels
+    while True:
+        m = np.minimum(labels[a], labels[b])
+        new = labels.copy()
+        np.minimum.at(new, a, m)
+        np.minimum.at(new, b, m)
+        new = new[new]
+        new = new[new]
+        if np.array_equal(new, labels):
+            return labels
+        labels = new
+
+
+def cluster_hits_numpy(h):
+    n = len(h)
+    if n == 0:
+        z = np.zeros(0)
+        return (z, z, z, z, z, z, np.zeros(0, np.uint8))
+    line = h.line.astype(np.int64)
+    pos2 = h.pos2.astype(np.int64)
+    width = h.width.astype(np.int64)
+    pol = h.pol.astype(np.int64)
+    span = int(pos2.max()) + 4 * int(width.max()) + 8
+    nlines = int(line.max()) + 4
+    key = (pol * nlines + line) * span + pos2          # sorted order of hits: pol, line, position
+    order = np.argsort(key, kind="stable")
+    skey = key[order]
+    a_list, b_list = [], []
+    tol2 = np.maximum(2, (2 * width) // 7)              # one module, in half pixels
+    stol2 = tol2[order]
+    for dl in (1, 2):
+        # searched in sorted order (nearly sorted needles: several times faster), results by hit
+        lo = np.empty(n, np.int64)
+        hi = np.empty(n, np.int64)
+        lo[order] = np.searchsorted(skey, skey + (dl * span) - stol2, side="left")
+        hi[order] = np.searchsorted(skey, skey + (dl * span) + stol2, side="right")
+        has = hi > lo
+        i = np.nonzero(has)[0]
+        j = order[lo[has]]                              # nearest-left candidate in the next line(s)
+        # similar total width (perspective changes it slowly from line to line)
+        wi, wj = width[i], width[j]
+        ok = (4 * wj >= 3 * wi) & (4 * wi >= 3 * wj)
+        a_list.append(i[ok])
+        b_list.append(j[ok])
+    a = np.concatenate(a_list)
+    b = np.concatenate(b_list)
+    lab = _connected_labels(n, a, b)
+    present = np.zeros(n, bool)                         # labels -> 0..k-1 in order (np.unique's inverse)
+    present[lab] = True
+    lab = (np.cumsum(present) - 1)[lab]
+    k = lab.max() + 1
+    cnt = np.bincount(lab, minlength=k).astype(np.float64)
+    along = np.bincount(lab, pos2 * 0.5, minlength=k) / cnt
+    across = np.bincount(lab, line, minlength=k) / cnt
+    wmean = np.bincount(lab, width, minlength=k) / cnt
+    lo = np.full(k, np.iinfo(np.int64).max)
+    hi = np.full(k, -1)
+    np.minimum.at(lo, lab, line)
+    np.maximum.at(hi, lab, line)
+    cpol = np.zeros(k, np.int64)
+    cpol[lab] = pol
+    return (along, across, lo.astype(np.float64), hi.astype(np.float64), wmean, cnt,
+                    cpol.astype(np.uint8))
+
+
+
+def frames():
+    """A code, a sheet of small codes, and noise: hits of every kind (joined, broken, lone)."""
+    rng = np.random.default_rng(4)
+    sheet = np.full((420, 640), 255, np.uint8)
+    for i in range(12):
+        t = render(f"cluster {i}", scale=2 + i % 3, border=4)
+        y, x = 10 + (i // 4) * 135, 10 + (i % 4) * 155
+        sheet[y:y + t.shape[0], x:x + t.shape[1]] = t[:135, :155]
+    noise = (rng.random((300, 400)) * 255).astype(np.uint8)
+    return [render("one code", scale=5), sheet, noise, 255 - sheet]
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_cluster_hits_are_the_numpy_clusters(k):
+    grey = frames()[k]
+    rows, cols = scan(threshold(grey, 33, 10))
+    for hits in (rows, cols):
+        got = cluster_hits(hits)
+        want = cluster_hits_numpy(hits)
+        fields = ("along", "across", "lo", "hi", "width", "count", "pol")
+        for name, w in zip(fields, want):
+            g = getattr(got, name)
+            assert g.dtype == np.asarray(w).dtype and np.array_equal(g, w), name
+        assert len(hits) == 0 or len(got.along) > 0
+
+
+def test_find_patterns_still_finds_a_code_s_three():
+    rows, cols = scan(threshold(render("three finders", scale=6), 33, 10))
+    assert len(find_patterns(rows, cols)) == 3
+
+
+def test_cluster_hits_are_the_same_interpreted(tmp_path):
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json, numpy as np\n"
+        "from qrreader import finders, jit, scan, threshold\n"
+        "rng = np.random.default_rng(8)\n"
+        "grey = (rng.random((160, 200)) * 255).astype(np.uint8)\n"
+        "rows, cols = scan.scan(threshold.threshold(grey, 15, 5))\n"
+        "c = finders.cluster_hits(rows)\n"
+        "print(json.dumps([jit.compiled()] + [getattr(c, f).tolist() for f in ('along', 'across', 'lo', 'hi', "
+        "'width', 'count', 'pol')]))\n")
+    runs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
+        runs.append(json.loads(res.stdout))
+    assert runs[0][0] is True and runs[1][0] is False
+    assert runs[0][1:] == runs[1][1:] and len(runs[0][1]) > 10
