@@ -38,7 +38,7 @@ def picture(modules: np.ndarray) -> np.ndarray:
 def warm_up(reader=None) -> float:
     """Compile (or load) every compiled stage by reading the warm-up code; seconds spent. RuntimeError when the
     code does not read (a broken install: better at start than at the first frame)."""
-    from . import grouping, sampling
+    from . import sampling
     from .qr import read_grid
     from .reader import Reader
     from .rectify import sample_grid
@@ -66,7 +66,8 @@ def warm_up(reader=None) -> float:
     sample_grid(grey, corners, 25, register=True)
     sample_grid(grey, corners, 25, register=True, fourth_only=True)
     sampling.sharpest_fourth(grey, corners, 25, 1.5, 0.5)
-    # the dense-scene search (more than grouping.EXHAUSTIVE patterns), which the warm-up code does not reach
+    # the dense-scene search (more than grouping.EXHAUSTIVE patterns), which the warm-up code does not reach, on the
+    # reader's backend (OpenCL: its kernel built for its one work-group size before the first frame)
     pts = np.array([[10, 10], [60, 10], [10, 60]], np.float32)
-    grouping.nearest_thirds_compiled(pts, pts[:1] + 5, np.zeros(1, np.int64), np.ones(1, np.int64), np.ones(1) * 9)
+    reader._nearest_thirds(pts, pts[:1] + 5, np.zeros(1, np.int64), np.ones(1, np.int64), np.ones(1) * 9)
     return time.perf_counter() - t0

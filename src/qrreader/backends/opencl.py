@@ -30,6 +30,9 @@ MAX_SHAPES = 6     # frame sizes whose buffers are kept: a stream uses up to fiv
 CPU_COLUMNS = 16   # columns per work-item of threshold_cols_pack (8 * QR_CPU_VECS in kernels/finder_scan.cl)
 CPU_LOCAL = (1, 8, 8)   # rows, columns, scan. PoCL: without a local size it may put a whole launch
                         # into one work-group (one thread)
+NEAREST_LOCAL = {"cpu": 8, "gpu": 64}   # nearest_thirds' work-group: a fixed one, as PoCL builds a kernel per
+                                        # local size and chose one per launch size (issue 30: builds in the first
+                                        # minute of a node, frames cut short by them)
 
 
 class _FrameBuffers:
@@ -241,8 +244,9 @@ class OpenCLBackend:
             out_idx = np.empty(m8, np.int32)
             d_best = cl.Buffer(self.ctx, mf.WRITE_ONLY, out_best.nbytes)
             d_idx = cl.Buffer(self.ctx, mf.WRITE_ONLY, out_idx.nbytes)
-            groups = m8 // 8
-            self._k_nearest(self.queue, (groups,), None, d_pts, np.int32(n), d_x, d_y, d_a, d_b,
+            loc = NEAREST_LOCAL[self.layout]
+            # work-items past m8 / 8 return at once (kernels/grouping.cl)
+            self._k_nearest(self.queue, self._global(m8 // 8, loc), (loc,), d_pts, np.int32(n), d_x, d_y, d_a, d_b,
                             np.int32(m8), d_best, d_idx)
             cl.enqueue_copy(self.queue, out_best, d_best)
             cl.enqueue_copy(self.queue, out_idx, d_idx, is_blocking=True)
