@@ -1,6 +1,6 @@
 // Grouping (stage 4) in dense scenes: for each predicted third-pattern position, the nearest finder pattern
 // other than the pair that predicted it (the smallest index on ties), and its squared distance in float32 as
-// src/qrreader/grouping.py's nearest_thirds (the NumPy reference) computes it: (px - x)^2 + (py - y)^2,
+// src/qrreader/thirds.py's nearest_thirds (the NumPy reference) computes it: (px - x)^2 + (py - y)^2,
 // each operation rounded on its own (no fused multiply-add), so that both backends give the same triples.
 // A work-item takes 8 predictions, one a vector lane (the arrays padded to a multiple of 8), and walks the
 // patterns in order, so each lane keeps the first of its nearest. (Lanes as predictions: ~3x faster than a

@@ -55,7 +55,7 @@ class ReaderOptions:
     # --- candidates
     max_candidates: int = 300             # finder triplets considered per pass, best first
     max_failures: int = 10                # a pass stops after this many triplets that did not read (+2 per code read)
-    # --- passes after the first (passes.plan_passes)
+    # --- passes after the first (plan.plan_passes)
     extra_passes: bool = True             # more passes when finder patterns are left over that no code used
     fitted_window: bool = True            # the pass at the window that finder-like left-overs want, around them (on its own: fast has it, not extra_passes)
     small_frame_pixels: int = 320_000     # frames up to this size (VGA) are small: a pass at twice the size, 3 extra passes

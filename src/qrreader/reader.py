@@ -1,4 +1,4 @@
-"""Reader: checks the frame, runs the first pass, plans the rest (passes.py) and runs them, owns the backend.
+"""Reader: checks the frame, runs the first pass, plans the rest (plan.py) and runs them, owns the backend.
 
 A pass thresholds the frame (or boxes of it) and scans it for finder patterns (the backend), groups them
 into triplets (grouping.py), reads each triplet's code (guesses.py), then tries the left-over pairs as
@@ -23,7 +23,8 @@ from .image import bright_marks, pass_image, stretch_contrast, to_grey
 from .lost_finders import complete_pairs
 from .options import ReaderOptions
 from .passes import (MAX_LEFT_OVER, SHARPEN_SIGMA, Pass, PassOutcome, Spot, first_pass, fitted_again, outcome_of,
-                     pass_pixels, plan_passes, runnable)
+                     pass_pixels, runnable)
+from .plan import plan_passes
 from .result import QRCode
 from .stats import FrameStats, PassStats
 from .tracking import mark_patterns, read_tracked, tracks_of
@@ -83,7 +84,7 @@ class Reader:
             return self._decode(grey)
 
     def _decode(self, grey: np.ndarray) -> List[QRCode]:
-        """The first pass, then the passes that its left-overs ask for (passes.plan_passes)."""
+        """The first pass, then the passes that its left-overs ask for (plan.plan_passes)."""
         t0 = time.perf_counter()
         o = self.options
         grey = stretch_contrast(grey)

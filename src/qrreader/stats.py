@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 @dataclass
 class PassStats:
     """One threshold pass: why it ran, at what scale and threshold, over how many pixels, what it read."""
-    reason: str                 # the planning rule that asked for it (passes.py), "first" for the first
+    reason: str                 # the planning rule that asked for it (plan.RULES), "first" for the first
     scale: float                # 1 full resolution, 2 half, 0.5 twice the size
     window: int                 # threshold window, px of the pass's image
     C: int                      # threshold offset

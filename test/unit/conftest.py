@@ -39,6 +39,24 @@ def place(code: np.ndarray, modules_per_side: int, scale: int, border: int, corn
     return frame
 
 
+def compiled_and_interpreted(script: str, tmp_path) -> tuple:
+    """The JSON that `script` prints, run once with Numba compiling and once with NUMBA_DISABLE_JIT=1, each in a
+    fresh interpreter; asserts that its first item, jit.compiled(), says which run was which."""
+    import json
+    import os
+    import subprocess
+    import sys
+    path = tmp_path / "run.py"
+    path.write_text(script)
+    runs = []
+    for disable in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        res = subprocess.run([sys.executable, str(path)], env=env, capture_output=True, text=True, check=True)
+        runs.append(json.loads(res.stdout))
+    assert runs[0][0] is True and runs[1][0] is False
+    return runs[0][1:], runs[1][1:]
+
+
 @pytest.fixture(scope="session")
 def numpy_reader():
     import qrreader

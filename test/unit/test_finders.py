@@ -1,10 +1,5 @@
 """Stage 3's clustering (finders.cluster_hits, compiled) against the NumPy version it replaced, on the hits of real
 scans, and compiled against interpreted (NUMBA_DISABLE_JIT=1)."""
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -12,7 +7,7 @@ from qrreader.finders import cluster_hits, find_patterns
 from qrreader.scan import scan
 from qrreader.threshold import threshold
 
-from conftest import render
+from conftest import compiled_and_interpreted, render
 
 
 def _connected_labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -118,8 +113,7 @@ def test_find_patterns_still_finds_a_code_s_three():
 
 
 def test_cluster_hits_are_the_same_interpreted(tmp_path):
-    script = tmp_path / "run.py"
-    script.write_text(
+    script = (
         "import json, numpy as np\n"
         "from qrreader import finders, jit, scan, threshold\n"
         "rng = np.random.default_rng(8)\n"
@@ -128,10 +122,5 @@ def test_cluster_hits_are_the_same_interpreted(tmp_path):
         "c = finders.cluster_hits(rows)\n"
         "print(json.dumps([jit.compiled()] + [getattr(c, f).tolist() for f in ('along', 'across', 'lo', 'hi', "
         "'width', 'count', 'pol')]))\n")
-    runs = []
-    for disable in ("0", "1"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
-        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
-        runs.append(json.loads(res.stdout))
-    assert runs[0][0] is True and runs[1][0] is False
-    assert runs[0][1:] == runs[1][1:] and len(runs[0][1]) > 10
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted and len(compiled[0]) > 10

@@ -12,6 +12,8 @@ from qrreader.qr.blocks import blocks
 from qrreader.qr.decode import NO_FORMAT, NOT_A_SIZE, UNCORRECTABLE, WRONG_VERSION, BAD_SEGMENT
 from qrreader.qr.rs import EXP, LOG
 
+from conftest import compiled_and_interpreted
+
 LEVELS = "LMQH"
 
 
@@ -350,11 +352,7 @@ def test_texts_and_bytes_are_zbars(case):
 def test_the_decoder_reads_the_same_interpreted(tmp_path):
     """NUMBA_DISABLE_JIT=1: the compiled functions (rs, segments, bch, the codeword gather) run as Python and give
     the same answers, errors and erasures included."""
-    import json
-    import subprocess
-    import sys
-    script = tmp_path / "run.py"
-    script.write_text(
+    script = (
         "import json, numpy as np, segno\n"
         "from qrreader.qr import read_grid\n"
         "from qrreader import jit\n"
@@ -369,14 +367,7 @@ def test_the_decoder_reads_the_same_interpreted(tmp_path):
         "            got, why = read_grid(h, e)\n"
         "            out.append([why, None if got is None else [got.text, got.errors]])\n"
         "print(json.dumps(out))\n")
-    import os
-    env = dict(os.environ)
-    runs = []
-    for disable in ("0", "1"):
-        env["NUMBA_DISABLE_JIT"] = disable
-        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
-        runs.append(json.loads(res.stdout))
-    assert runs[0][0] is True and runs[1][0] is False
-    assert runs[0][1:] == runs[1][1:]
-    assert any(r[1] is not None and r[1][1] > 0 for r in runs[0][1:])        # corrections happened
-    assert any(r[1] is None for r in runs[0][1:])                             # and refusals
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted
+    assert any(r[1] is not None and r[1][1] > 0 for r in compiled)        # corrections happened
+    assert any(r[1] is None for r in compiled)                             # and refusals

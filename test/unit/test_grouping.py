@@ -7,7 +7,7 @@ from qrreader.grouping import EXHAUSTIVE, GAP_MODULES, Triplets, _legs_cross_gap
 from qrreader.scan import scan
 from qrreader.threshold import threshold
 
-from conftest import render
+from conftest import compiled_and_interpreted, render
 
 
 @pytest.fixture(scope="module")
@@ -278,7 +278,7 @@ def test_the_compiled_leg_test_is_the_numpy_one(sheet):
 def test_the_compiled_nearest_thirds_give_the_numpy_hits(sheet):
     """The CPU backend's nearest_thirds_compiled: the same triples as NumPy's, and the same nearest pattern and
     distance wherever one lies within the square (ties included)."""
-    from qrreader.grouping import nearest_thirds, nearest_thirds_compiled
+    from qrreader.thirds import nearest_thirds, nearest_thirds_compiled
     _, fp = sheet
     idx = np.nonzero(fp.pol == 0)[0]
     assert np.array_equal(_predicted_triples(fp, idx, nearest=nearest_thirds_compiled), _predicted_triples(fp, idx))
@@ -298,14 +298,9 @@ def test_the_compiled_nearest_thirds_give_the_numpy_hits(sheet):
 
 def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
     """NUMBA_DISABLE_JIT=1: _leg_gap_rows and _nearest_rows run as Python and give the same answers."""
-    import json
-    import os
-    import subprocess
-    import sys
-    script = tmp_path / "run.py"
-    script.write_text(
+    script = (
         "import json, numpy as np\n"
-        "from qrreader import grouping, jit\n"
+        "from qrreader import grouping, jit, thirds\n"
         "rng = np.random.default_rng(2)\n"
         "dark = (rng.random((200, 300)) < 0.5).astype(np.uint8)\n"
         "a = rng.uniform(0, 300, (300, 2)); b = a + rng.normal(0, 80, (300, 2)); c = a + rng.normal(0, 80, (300, 2))\n"
@@ -313,13 +308,8 @@ def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
         "gap = grouping._leg_gap(dark, a, b, c, m, pol, 64).tolist()\n"
         "pts = rng.uniform(0, 300, (120, 2)).astype(np.float32)\n"
         "pred = rng.uniform(0, 300, (400, 2)).astype(np.float32)\n"
-        "d, i = grouping.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
+        "d, i = thirds.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
         " rng.uniform(1, 40, 400))\n"
         "print(json.dumps([jit.compiled(), gap, [float(x) for x in d], i.tolist()]))\n")
-    runs = []
-    for disable in ("0", "1"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
-        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
-        runs.append(json.loads(res.stdout))
-    assert runs[0][0] is True and runs[1][0] is False
-    assert runs[0][1:] == runs[1][1:]
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted

@@ -1,13 +1,14 @@
-"""passes.plan_passes, rule by rule, without images: which passes a first pass's outcome asks for."""
+"""plan.plan_passes, rule by rule, without images: which passes a first pass's outcome asks for."""
 import numpy as np
 import pytest
 
 from qrreader.options import ReaderOptions
-from qrreader.passes import LOCAL_CAP, RULES, PassOutcome, Spot, outcome_of, plan_passes, replace_table
+from qrreader.passes import PassOutcome, Spot, outcome_of
+from qrreader.plan import LOCAL_CAP, RULES, plan_passes, replace_table
 
 VGA, HD, THUMB = (480, 640), (1080, 1920), (300, 400)
 MID = (600, 800)   # not small (0.48 Mpx), too small for the scaled-down pass: the rules of a medium frame
-LIKE = Spot(100.0, 100.0, 3.0, True)   # over passes.TINY_MODULE: no pass at twice the size around it
+LIKE = Spot(100.0, 100.0, 3.0, True)   # over plan.TINY_MODULE: no pass at twice the size around it
 UNLIKE = Spot(500.0, 300.0, 4.0, False)
 
 

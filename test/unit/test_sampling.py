@@ -1,16 +1,13 @@
 """Module sampling (sampling.py, compiled) gives bit for bit what the OpenCV calls it stands for give, and the
 same compiled and interpreted (NUMBA_DISABLE_JIT=1)."""
-import json
-import os
-import subprocess
-import sys
-
 import cv2
 import numpy as np
 import pytest
 
 from qrreader import rectify, sampling
 from qrreader.qr.layout import function_patterns
+
+from conftest import compiled_and_interpreted
 
 
 def random_case(rng):
@@ -100,8 +97,7 @@ def test_registration_moves_a_misplaced_fourth_corner_back():
 
 
 def test_sampling_is_the_same_interpreted(tmp_path):
-    script = tmp_path / "run.py"
-    script.write_text(
+    script = (
         "import json, cv2, numpy as np\n"
         "from qrreader import rectify, sampling, jit\n"
         "rng = np.random.default_rng(9)\n"
@@ -116,10 +112,5 @@ def test_sampling_is_the_same_interpreted(tmp_path):
         ".function_patterns(size), True)\n"
         "    out.append([d.astype(int).tolist(), int(s)])\n"
         "print(json.dumps(out))\n")
-    runs = []
-    for disable in ("0", "1"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
-        res = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
-        runs.append(json.loads(res.stdout))
-    assert runs[0][0] is True and runs[1][0] is False
-    assert runs[0][1:] == runs[1][1:]
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted

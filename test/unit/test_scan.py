@@ -6,7 +6,7 @@ from qrreader.backends import NumpyBackend
 from qrreader.scan import scan, scan_lines
 from qrreader.threshold import threshold
 
-from conftest import DATA, render
+from conftest import DATA, compiled_and_interpreted, render
 
 
 def line_of(runs, first_dark=True, lead=5):
@@ -270,12 +270,7 @@ def test_the_cpu_backend_on_real_photos():
 def test_the_cpu_pass_is_the_same_interpreted(tmp_path):
     """NUMBA_DISABLE_JIT=1 runs backends/cpu.py's pass as Python: the same dark image and hits (a small frame:
     interpreted it is slow)."""
-    import json
-    import os
-    import subprocess
-    import sys
-    script = tmp_path / "run.py"
-    script.write_text(
+    script = (
         "import json, numpy as np\n"
         "from qrreader.backends.cpu import threshold_scan\n"
         "from qrreader import jit\n"
@@ -283,10 +278,5 @@ def test_the_cpu_pass_is_the_same_interpreted(tmp_path):
         "g[5:12, 4:11] = 20; g[6:11, 5:10] = 220; g[7:10, 6:9] = 20\n"
         "d, r, c = threshold_scan(g, 9, 5, 5, 8, 64)\n"
         "print(json.dumps([jit.compiled(), d.tolist(), r.tolist(), c.tolist()]))\n")
-    runs = []
-    for disable in ("0", "1"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
-        p = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
-        runs.append(json.loads(p.stdout))
-    assert runs[0][0] is True and runs[1][0] is False
-    assert runs[0][1:] == runs[1][1:] and runs[0][2]
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted and compiled[1]

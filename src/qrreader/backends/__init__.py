@@ -62,7 +62,7 @@ class Backend(Protocol):
 
     def nearest_thirds(self, points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray,
                        reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Stage 4 in dense scenes: grouping.nearest_thirds (its contract, the same answers on every backend)."""
+        """Stage 4 in dense scenes: thirds.nearest_thirds (its contract, the same answers on every backend)."""
         ...
 
 

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from ..grouping import nearest_thirds_compiled
+from ..thirds import nearest_thirds_compiled
 from ..jit import njit
 from ..scan import Hits
 from ..threshold import clamp_c
@@ -246,7 +246,7 @@ def _hits(a: np.ndarray) -> Hits:
 
 class CPUBackend:
     """Stages 1-2 compiled (threshold_scan above), on the calling thread; stage 4's nearest-pattern search is
-    grouping.nearest_thirds_compiled. The same answers as NumpyBackend and OpenCLBackend."""
+    thirds.nearest_thirds_compiled. The same answers as NumpyBackend and OpenCLBackend."""
 
     name = "cpu"
     device_name = None

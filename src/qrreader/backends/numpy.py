@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import time
 
-from ..grouping import nearest_thirds
+from ..thirds import nearest_thirds
 from ..scan import scan
 from ..threshold import threshold
 

@@ -217,7 +217,7 @@ class OpenCLBackend:
             raise BackendError(f"OpenCL run failed on {self.device_name}: {exc}") from exc
 
     def nearest_thirds(self, points: np.ndarray, pred: np.ndarray, a: np.ndarray, b: np.ndarray, reach: np.ndarray):
-        """grouping.nearest_thirds on the device (kernels/grouping.cl): every pattern measured, so the answer
+        """thirds.nearest_thirds on the device (kernels/grouping.cl): every pattern measured, so the answer
         is exact for every prediction (reach is NumPy's search window, not needed here)."""
         try:
             return self._nearest_thirds(points, pred, a, b)
