@@ -31,8 +31,9 @@ def test_short_soak(soak_node):
                                    "rss_growth_pct", "wrong_codes", "false_codes", "missed_codes")}
     assert soak_node.proc.poll() is None, "the node died"
     assert rep["wrong_codes"] == 0 and rep["false_codes"] == 0, summary
-    # Not a rate (a shared 2-core VM drops frames, CI3 answered 248 of 500): enough answers for the tenths below.
-    assert rep["frames_answered"] >= 50, summary
+    # Not a rate (a shared 2-core VM drops frames, CI3 answered 248 of 500): the node answers all along, some frame
+    # in every tenth of the stream (the latency tenths below compare the first and the last)
+    assert {10 * i // s.frames for i in s.results} == set(range(10)), summary
     assert rep["missed_codes"] <= rep["frames_answered"] // 50, summary
     assert rep["rss_growth_pct"] < 5, summary
     lat = rep["latency_ms"]
