@@ -94,8 +94,11 @@ def photos(args, readers) -> int:
     size = datasets.parse_size(args.fit)
     ms = {tree: [] for tree in readers}
     codes = {tree: 0 for tree in readers}
-    for k, it in enumerate(items):
-        img = np.ascontiguousarray(datasets.fit(datasets.load_grey(it.path), size)[0])
+    imgs = [np.ascontiguousarray(datasets.fit(datasets.load_grey(it.path), size)[0]) for it in items]
+    for r in readers.values():               # an untimed pass first: the old tree compiles its Numba functions in
+        for img in imgs:                     # this process, each on first use (12-23 s on one photo, in its tail)
+            r.decode(img)
+    for k, img in enumerate(imgs):
         for tree, r in (list(readers.items())[::-1] if k % 2 else readers.items()):
             t0 = time.perf_counter()
             codes[tree] += len(r.decode(img))
