@@ -11,7 +11,9 @@ import cv2
 import numpy as np
 
 from .corners import ring_corners
+from .jit import njit
 from .rectify import homography
+from .sampling import samples_at
 from .templates import FINDER_CELLS, draw_pattern, match_near
 
 
@@ -26,7 +28,6 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
     None unless both lines give the same valid size."""
     tl, tr, bl = (np.asarray(c, np.float64) for c in centres)
     sizes = []
-    offs = np.arange(2.4, 3.61, 0.2)
     for far, other, m_across in ((tr, bl, module[0]), (bl, tr, module[1])):
         d = far - tl
         length = float(np.hypot(*d))
@@ -38,27 +39,10 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
         trim = 2.5 * m_across / length
         spm = max(3.0, 2.0 * m_across)              # samples per module: two per pixel
         steps = int(np.ceil(length / m_across * spm))
-        s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
-        # all offsets at once: (offsets, steps) points
-        pts = (tl[None, None, :] + s[None, :, None] * d[None, None, :]
-               + (offs * m_across)[:, None, None] * across[None, None, :])
-        if pts.min() < 0 or pts[..., 0].max() > grey.shape[1] - 1 or pts[..., 1].max() > grey.shape[0] - 1:
+        pts = timing_points(tl, d, across, _OFFSETS * m_across, trim, steps, grey.shape[1], grey.shape[0])
+        if pts.shape[0] == 0:
             return None
-        pts = pts.astype(np.float32)
-        v = cv2.remap(grey, pts[..., 0], pts[..., 1], cv2.INTER_LINEAR).astype(np.float32)
-        if pol:
-            v = 255.0 - v
-        # light where above the profile's mean over ~4 modules (an alternating pattern's mid-grey)
-        k = max(3, int(round(4 * spm)) | 1)
-        mean = cv2.blur(v, (k, 1), borderType=cv2.BORDER_REPLICATE)
-        light = (v > mean).astype(np.int8)
-        z = np.zeros((len(offs), 1), np.int8)
-        e = np.diff(np.concatenate([z, light, z], axis=1), axis=1)
-        # light runs of at least a third of a module, not touching the ends
-        rs, cs = np.nonzero(e == 1)                 # row-major: each row's starts, then its ends,
-        re_, ce = np.nonzero(e == -1)               # pair up in order
-        good = (ce - cs >= spm / 3.0) & (cs > 0) & (ce < steps)
-        counts = np.bincount(rs[good], minlength=len(offs)).tolist()
+        counts = light_runs(grey, pts, int(pol), max(3, int(round(4 * spm)) | 1), spm / 3.0).tolist()
         # the most light runs that two neighbouring offsets agree on: one offset alone is noise, e.g.
         # one sampling the edge between the timing row and a data row of a sharp code (v2-v4 at 4 px
         # per module counted 8, 8, 8, 8, 8, 11, 5 across the offsets)
@@ -70,6 +54,62 @@ def timing_size(grey: np.ndarray, centres: np.ndarray, module: tuple, pol: int) 
     if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
         return None
     return n
+
+
+_OFFSETS = np.arange(2.4, 3.61, 0.2)       # timing_size's lines: 2.4..3.6 modules from the centres' line
+
+
+@njit
+def timing_points(tl, d, across, offsets, trim, steps, w, h):
+    """timing_size's sample points, float32 (lines, steps, 2): tl + s d + o across for s in
+    np.linspace(trim, 1 - trim, steps) and o in offsets (px), in NumPy's float64 order of operations; (0, steps, 2)
+    when one falls outside the w x h frame."""
+    s = np.empty(steps)
+    step = (1.0 - trim - trim) / (steps - 1)
+    for j in range(steps):
+        s[j] = j * step + trim
+    s[steps - 1] = 1.0 - trim
+    pts = np.empty((offsets.shape[0], steps, 2), np.float32)
+    for i in range(offsets.shape[0]):
+        for j in range(steps):
+            x = (tl[0] + s[j] * d[0]) + offsets[i] * across[0]
+            y = (tl[1] + s[j] * d[1]) + offsets[i] * across[1]
+            if x < 0 or y < 0 or x > w - 1 or y > h - 1:
+                return np.empty((0, steps, 2), np.float32)
+            pts[i, j, 0] = x
+            pts[i, j, 1] = y
+    return pts
+
+
+@njit
+def light_runs(grey, pts, pol, k, shortest):
+    """timing_size's count along each line of pts (lines, steps, 2) float32: the light runs (dark for pol 1) of at
+    least `shortest` samples that touch neither end, light where the sample (cv2.remap's) is above the mean of the
+    k around it along the line (cv2.blur's, the ends replicated; compared in integers: k v > their sum, exact)."""
+    v = samples_at(grey, pts)
+    if pol:
+        v = np.int32(255) - v
+    lines, steps = v.shape
+    counts = np.zeros(lines, np.int64)
+    r = k // 2
+    for i in range(lines):
+        row = v[i]
+        s = 0
+        for p in range(-r, r + 1):
+            s += row[min(max(p, 0), steps - 1)]
+        start = -1                                  # where the light run in progress began (-1: none)
+        for j in range(steps + 1):
+            light = False
+            if j < steps:
+                light = k * row[j] > s
+                s += row[min(j + r + 1, steps - 1)] - row[max(j - r, 0)]
+            if light and start < 0:
+                start = j
+            elif not light and start >= 0:
+                if j - start >= shortest and start > 0 and j < steps:
+                    counts[i] += 1
+                start = -1
+    return counts
 
 
 def finder_near(grey: np.ndarray, at: np.ndarray, m: float, angle: float, pol: int, radius: float = 4.0,
