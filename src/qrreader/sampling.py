@@ -16,7 +16,7 @@ _TAB = 32          # cv2.remap's sub-pixel steps (INTER_TAB_SIZE)
 
 
 def _bilinear_table() -> np.ndarray:
-    w = np.zeros((_TAB, _TAB, 4), np.int64)
+    w = np.zeros((_TAB, _TAB, 4), np.int32)            # int32: 16 KiB, half of L1 (255 x 32768 x 4 < 2^31)
     for fy in range(_TAB):
         for fx in range(_TAB):
             ax, ay = np.float32(fx) * np.float32(1.0 / _TAB), np.float32(fy) * np.float32(1.0 / _TAB)
@@ -42,7 +42,6 @@ def _bilinear(grey, x, y):
     X = np.int64(np.rint(fx))
     Y = np.int64(np.rint(fy))
     ix, iy = X >> 5, Y >> 5
-    k = 4 * ((Y & 31) * 32 + (X & 31))
     if 0 <= ix < w - 1 and 0 <= iy < h - 1:
         x0, x1, y0, y1 = ix, ix + 1, iy, iy + 1
     else:
@@ -50,8 +49,11 @@ def _bilinear(grey, x, y):
         x1 = min(max(ix + 1, 0), w - 1)
         y0 = min(max(iy, 0), h - 1)
         y1 = min(max(iy + 1, 0), h - 1)
-    t = (np.int64(grey[y0, x0]) * _BILINEAR[k] + np.int64(grey[y0, x1]) * _BILINEAR[k + 1]
-         + np.int64(grey[y1, x0]) * _BILINEAR[k + 2] + np.int64(grey[y1, x1]) * _BILINEAR[k + 3])
+    # unsigned indices: Numba tests a signed one for wrap-around at every load (samples 19 -> 15 us a 7 x 422 line)
+    k = np.uint64(4 * ((Y & 31) * 32 + (X & 31)))
+    u0, u1, v0, v1 = np.uint64(x0), np.uint64(x1), np.uint64(y0), np.uint64(y1)
+    t = (np.int32(grey[v0, u0]) * _BILINEAR[k] + np.int32(grey[v0, u1]) * _BILINEAR[k + np.uint64(1)]
+         + np.int32(grey[v1, u0]) * _BILINEAR[k + np.uint64(2)] + np.int32(grey[v1, u1]) * _BILINEAR[k + np.uint64(3)])
     return (t + (1 << 14)) >> 15          # a weighted mean of 8-bit values: 0..255
 
 
