@@ -19,6 +19,7 @@ from . import rings
 from .finders import FinderPatterns, chord_module
 from .geometry import from_modules, intersect, module_square
 from .grouping import Triplet
+from .jit import njit
 from .templates import ALIGNMENT_CELLS, draw_pattern, match_near
 
 
@@ -67,26 +68,29 @@ def bresenham(x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarra
     return xs, ys
 
 
-def _line_means(dark: np.ndarray, a: np.ndarray, b: np.ndarray, pol: int) -> np.ndarray:
-    """Share of dark code modules on each of the lines a[i] -> b[i] (int (L, 2) arrays), every line's
-    pixels given by Bresenham's algorithm in the closed form of bresenham(), all lines at once."""
-    d = b - a
-    ad = np.abs(d)
-    n = ad.max(axis=1)                                   # pixels per line - 1
-    k = np.arange(int(n.max()) + 1)[None, :]
-    valid = k <= n[:, None]
-    xmajor = (ad[:, 0] >= ad[:, 1])[:, None]
-    major = np.maximum(n, 1)[:, None]
-    minor = ad.min(axis=1)[:, None]
-    step_minor = (2 * k * minor + major) // (2 * major)
-    sx, sy = np.sign(d[:, 0])[:, None], np.sign(d[:, 1])[:, None]
-    xs = a[:, 0:1] + sx * np.where(xmajor, k, step_minor)
-    ys = a[:, 1:2] + sy * np.where(xmajor, step_minor, k)
+@njit
+def line_means(dark, a, b, pol):
+    """Share of dark code modules on each of the lines a[i] -> b[i] (int64 (L, 2) arrays), every line's pixels
+    those of bresenham()'s closed form, pixels outside the image light (test_corners.py: the NumPy original)."""
     h, w = dark.shape
-    inside = valid & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-    v = np.zeros(xs.shape, np.uint8)
-    v[inside] = dark[ys[inside], xs[inside]] ^ pol
-    return v.sum(axis=1) / valid.sum(axis=1)
+    out = np.empty(a.shape[0])
+    for i in range(a.shape[0]):
+        dx, dy = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1]
+        adx, ady = abs(dx), abs(dy)
+        n = max(adx, ady)
+        major, minor = max(n, 1), min(adx, ady)
+        sx, sy = np.sign(dx), np.sign(dy)
+        s = 0
+        for k in range(n + 1):
+            step = (2 * k * minor + major) // (2 * major)
+            if adx >= ady:
+                x, y = a[i, 0] + sx * k, a[i, 1] + sy * step
+            else:
+                x, y = a[i, 0] + sx * step, a[i, 1] + sy * k
+            if 0 <= x < w and 0 <= y < h:
+                s += dark[y, x] ^ pol
+        out[i] = s / (n + 1)
+    return out
 
 
 def _sample(dark: np.ndarray, xs: np.ndarray, ys: np.ndarray, pol: int) -> np.ndarray:
@@ -155,7 +159,7 @@ def _border_search(dark, pivot, p0, axis, pol, span, step=0.25, skip=0.0):
     offs = np.arange(-span, span + step / 2, step)
     p = p0[None, :] + offs[:, None] * axis[None, :]
     q0 = pivot[None, :] + skip * (p - pivot[None, :])
-    fr = _line_means(dark, np.rint(q0).astype(np.int64), np.rint(p).astype(np.int64), pol)
+    fr = line_means(dark, np.rint(q0).astype(np.int64), np.rint(p).astype(np.int64), int(pol))
     drop = fr[:-1] - fr[1:]
     k = int(np.argmax(drop))
     if drop[k] <= 0.05:

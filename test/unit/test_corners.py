@@ -4,7 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from qrreader.corners import ring_corners
+from qrreader.corners import line_means, ring_corners
+
+from conftest import compiled_and_interpreted
 
 
 def _finder(m, angle, touch=False):
@@ -61,3 +63,48 @@ def test_zbar_corners_far_from_the_quad_map_back_without_numpy_linalg(monkeypatc
     zbar = cv2.perspectiveTransform(truth[[0, 3, 2, 1]].reshape(-1, 1, 2), h).reshape(4, 2)   # TL, BL, BR, TR
     corners, mirrored = code_order(quad, zbar)
     assert np.abs(corners - truth).max() < 1e-6 and not mirrored
+
+
+def reference_line_means(dark, a, b, pol):
+    """corners.line_means as NumPy computed it before it was compiled: every line's Bresenham pixels at once."""
+    d = b - a
+    ad = np.abs(d)
+    n = ad.max(axis=1)
+    k = np.arange(int(n.max()) + 1)[None, :]
+    valid = k <= n[:, None]
+    xmajor = (ad[:, 0] >= ad[:, 1])[:, None]
+    major = np.maximum(n, 1)[:, None]
+    minor = ad.min(axis=1)[:, None]
+    step_minor = (2 * k * minor + major) // (2 * major)
+    sx, sy = np.sign(d[:, 0])[:, None], np.sign(d[:, 1])[:, None]
+    xs = a[:, 0:1] + sx * np.where(xmajor, k, step_minor)
+    ys = a[:, 1:2] + sy * np.where(xmajor, step_minor, k)
+    h, w = dark.shape
+    inside = valid & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    v = np.zeros(xs.shape, np.uint8)
+    v[inside] = dark[ys[inside], xs[inside]] ^ pol
+    return v.sum(axis=1) / valid.sum(axis=1)
+
+
+def test_line_means_is_the_numpy_one():
+    """Lines in every direction, of length 0 up, partly or wholly outside the image: the same shares."""
+    rng = np.random.default_rng(7)
+    dark = (rng.random((60, 80)) < 0.4).astype(np.uint8)
+    for _ in range(200):
+        a = rng.integers(-20, 100, (int(rng.integers(1, 12)), 2))
+        b = a + rng.integers(-40, 41, a.shape) * int(rng.integers(0, 2))
+        for pol in (0, 1):
+            assert np.array_equal(line_means(dark, a, b, pol), reference_line_means(dark, a, b, pol))
+
+
+def test_line_means_compiled_and_interpreted(tmp_path):
+    script = (
+        "import json, numpy as np\n"
+        "from qrreader import jit\n"
+        "from qrreader.corners import line_means\n"
+        "rng = np.random.default_rng(2)\n"
+        "dark = (rng.random((50, 70)) < 0.5).astype(np.uint8)\n"
+        "a = rng.integers(-10, 80, (40, 2)); b = a + rng.integers(-30, 31, (40, 2))\n"
+        "print(json.dumps([jit.compiled(), line_means(dark, a, b, 0).tolist(), line_means(dark, a, b, 1).tolist()]))\n")
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted
