@@ -110,7 +110,9 @@ def sample_grid(grey: np.ndarray, corners: np.ndarray, size: int, inverted: bool
         out = np.empty((size, size), np.bool_)
         S.decide(S.grid_samples(grey, h, size).astype(np.int64), inverted, out)
         return out, corners
-    mask, fdark = function_patterns(size) if template is None else template
+    # C-contiguous bool (a mirrored symbol's modules are a transpose): one compiled signature, warm_up's
+    mask, fdark = (function_patterns(size) if template is None
+                   else (np.ascontiguousarray(a, np.bool_) for a in template))
     dark, score = S.sample_at(grey, corners, size, inverted, mask, fdark, deblur)
     most = int(np.count_nonzero(mask))      # every function-pattern module right: no candidate can score more
     if not register:

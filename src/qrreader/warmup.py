@@ -4,8 +4,9 @@ its first call, so a node's or a CLI's first frame would pay for all of them (RE
     >>> qrreader.warm_up(reader)     # seconds it took; the node and the CLI call it at start
 
 It reads a version 2 code drawn from the grid below (no encoder needed), and the same code with errors, through
-the reader's own backend, then runs the registration, the refit's and the sharpest-fourth-corner search once on it, and the
-dense-scene nearest-pattern search.
+the reader's own backend, then runs the registration, the refit's and the sharpest-fourth-corner search once on it,
+the bent grid's sampling, the border search and the dense-scene nearest-pattern search (test_warmup.py: no frame
+after it compiles anything).
 """
 from __future__ import annotations
 
@@ -39,9 +40,11 @@ def warm_up(reader=None) -> float:
     """Compile (or load) every compiled stage by reading the warm-up code; seconds spent. RuntimeError when the
     code does not read (a broken install: better at start than at the first frame)."""
     from . import sampling
+    from .corners import line_means
     from .qr import read_grid
+    from .qr.layout import function_patterns
     from .reader import Reader
-    from .rectify import sample_grid
+    from .rectify import best_dark, sample_grid
     t0 = time.perf_counter()
     reader = reader or Reader()
     m = symbol()
@@ -64,8 +67,13 @@ def warm_up(reader=None) -> float:
     corners = np.array([[lo, lo], [hi, lo], [hi + 3, hi + 2], [lo, hi]], np.float64)
     grey = picture(m)
     sample_grid(grey, corners, 25, register=True)
-    sample_grid(grey, corners, 25, register=True, fourth_only=True)
+    # the refit's: registered on a read symbol's modules, writable arrays (a signature of their own in Numba)
+    sample_grid(grey, corners, 25, register=True, template=(np.ones_like(m), m.copy()), fourth_only=True)
     sampling.sharpest_fourth(grey, corners, 25, 1.5, 0.5)
+    mask, fdark = function_patterns(25)
+    c = lo + _PPM * (np.arange(25) + 0.5)
+    best_dark(grey, np.stack(np.meshgrid(c, c), axis=-1).astype(np.float32), False, mask, fdark)    # the bent grid's
+    line_means(grey, np.zeros((1, 2), np.int64), np.ones((1, 2), np.int64), 0)
     # the dense-scene search (more than grouping.EXHAUSTIVE patterns), which the warm-up code does not reach, on the
     # reader's backend (OpenCL: its kernel built for its one work-group size before the first frame)
     pts = np.array([[10, 10], [60, 10], [10, 60]], np.float32)
