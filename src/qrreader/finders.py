@@ -79,27 +79,48 @@ def chord_module(dark: np.ndarray, x: float, y: float, d, pol: int, m: float):
     column runs cannot follow a foreshortening that is diagonal to the image axes: a 40-degree tilt gave
     legs of 33 and 18 modules for 22 (test_grouping.py::test_a_diagonally_foreshortened_code_makes_its_triplet).
     None when the runs are not a finder's (m: the pattern's module, for the reach)."""
-    d = np.asarray(d, np.float64)
-    dn = d / max(float(np.hypot(d[0], d[1])), 1e-12)
+    unit = _chord_module(dark, float(x), float(y), float(d[0]), float(d[1]), int(pol), float(m))
+    return None if unit < 0 else unit
+
+
+@njit
+def _chord_module(dark, x, y, dx, dy, pol, m):
+    """chord_module compiled (test_grouping.py: the NumPy original): the unit, or -1.0 for None."""
+    nd = max(np.hypot(dx, dy), 1e-12)
+    ux, uy = dx / nd, dy / nd
     h, w = dark.shape
-    t = np.arange(0.5, 7.0 * m + 1.0, 0.5)       # the ring's outer edge is 3.5 modules out
-    ends = []
-    for sgn in (1.0, -1.0):
-        ix = np.rint(x + sgn * t * dn[0]).astype(np.int64)
-        iy = np.rint(y + sgn * t * dn[1]).astype(np.int64)
-        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
-        k = len(t) if inside.all() else int(np.argmin(inside))
-        v = (dark[iy[:k], ix[:k]] ^ pol) != 0          # the finder's own colour
-        flips = np.nonzero(v[1:] != v[:-1])[0] + 1        # first index of each new run
-        if k == 0 or not v[0] or len(flips) < 3:
-            return None
-        ends.append(t[flips[:3]] - 0.25)                  # centre run, light ring, dark ring: their outer ends
-    (a1, b1, c1), (a2, b2, c2) = ends
+    steps = int(np.ceil((7.0 * m + 1.0 - 0.5) / 0.5))     # np.arange(0.5, 7 m + 1, 0.5): 0.5 + 0.5 i, exact
+    ends = np.zeros((2, 3))
+    for side in range(2):
+        sgn = 1.0 if side == 0 else -1.0
+        found = 0
+        prev = False
+        for i in range(steps):
+            t = 0.5 + 0.5 * i
+            ix = np.int64(np.rint(x + sgn * t * ux))
+            iy = np.int64(np.rint(y + sgn * t * uy))
+            if not (0 <= ix < w and 0 <= iy < h):
+                break                                     # the line stops at the image's edge
+            v = (dark[iy, ix] ^ pol) != 0                 # the finder's own colour
+            if i == 0:
+                if not v:
+                    return -1.0
+            elif v != prev:
+                ends[side, found] = t - 0.25              # centre run, light ring, dark ring: their outer ends
+                found += 1
+                if found == 3:
+                    break
+            prev = v
+        if found < 3:
+            return -1.0
+    a1, b1, c1 = ends[0, 0], ends[0, 1], ends[0, 2]
+    a2, b2, c2 = ends[1, 0], ends[1, 1], ends[1, 2]
     unit = (c1 + c2) / 7.0
-    rings = np.array([b1 - a1, c1 - b1, b2 - a2, c2 - b2])
-    if not (1.8 * unit <= a1 + a2 <= 4.2 * unit and rings.min() >= 0.4 * unit and rings.max() <= 1.8 * unit):
-        return None
-    return float(unit)
+    lo = min(min(b1 - a1, c1 - b1), min(b2 - a2, c2 - b2))
+    hi = max(max(b1 - a1, c1 - b1), max(b2 - a2, c2 - b2))
+    if not (1.8 * unit <= a1 + a2 <= 4.2 * unit and lo >= 0.4 * unit and hi <= 1.8 * unit):
+        return -1.0
+    return unit
 
 
 def cluster_hits(h: Hits) -> Clusters:

@@ -167,6 +167,65 @@ def test_the_chord_measures_the_module_along_a_diagonally_foreshortened_finder()
     assert chord_module(np.zeros((400, 400), np.uint8), 200.0, 200.0, np.array([1.0, 0.0]), 0, 9.0) is None
 
 
+def reference_chord_module(dark, x, y, d, pol, m):
+    """finders.chord_module as NumPy computed it before it was compiled."""
+    d = np.asarray(d, np.float64)
+    dn = d / max(float(np.hypot(d[0], d[1])), 1e-12)
+    h, w = dark.shape
+    t = np.arange(0.5, 7.0 * m + 1.0, 0.5)
+    ends = []
+    for sgn in (1.0, -1.0):
+        ix = np.rint(x + sgn * t * dn[0]).astype(np.int64)
+        iy = np.rint(y + sgn * t * dn[1]).astype(np.int64)
+        inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
+        k = len(t) if inside.all() else int(np.argmin(inside))
+        v = (dark[iy[:k], ix[:k]] ^ pol) != 0
+        flips = np.nonzero(v[1:] != v[:-1])[0] + 1
+        if k == 0 or not v[0] or len(flips) < 3:
+            return None
+        ends.append(t[flips[:3]] - 0.25)
+    (a1, b1, c1), (a2, b2, c2) = ends
+    unit = (c1 + c2) / 7.0
+    rings = np.array([b1 - a1, c1 - b1, b2 - a2, c2 - b2])
+    if not (1.8 * unit <= a1 + a2 <= 4.2 * unit and rings.min() >= 0.4 * unit and rings.max() <= 1.8 * unit):
+        return None
+    return float(unit)
+
+
+def test_chord_module_is_the_numpy_one():
+    """Finder patterns seen diagonally, noise, centres near and past the image's edges, every direction: the
+    compiled chord gives the NumPy one's module (or None) every time."""
+    from qrreader.finders import chord_module
+    rng = np.random.default_rng(11)
+    finder, _ = _finder_seen_diagonally()
+    noise = (rng.random((400, 400)) < 0.5).astype(np.uint8)
+    found = 0
+    for dark in (finder, noise, finder[150:260, 120:300]):
+        for _ in range(400):
+            x, y = rng.uniform(-5, dark.shape[1] + 5), rng.uniform(-5, dark.shape[0] + 5)
+            if rng.random() < 0.5:
+                x, y = 200.0 + rng.normal(0, 2), 200.0 + rng.normal(0, 2)
+            d = rng.normal(size=2)
+            pol, m = int(rng.integers(0, 2)), float(rng.uniform(1, 12))
+            got = chord_module(dark, x, y, d, pol, m)
+            assert got == reference_chord_module(dark, x, y, d, pol, m)
+            found += got is not None
+    assert found > 50
+
+
+def test_chord_module_compiled_and_interpreted(tmp_path):
+    script = (
+        "import json, numpy as np\n"
+        "from qrreader import jit\n"
+        "from qrreader.finders import chord_module\n"
+        "img = np.zeros((120, 120), np.uint8); img[30:100, 30:100] = 1; img[40:90, 40:90] = 0; img[50:80, 50:80] = 1\n"
+        "out = [chord_module(img, 65.0 + e, 65.0, (np.cos(a), np.sin(a)), 0, 10.0) for a in np.linspace(0, 3, 7)"
+        " for e in (0.0, 0.3)]\n"
+        "print(json.dumps([jit.compiled(), out]))\n")
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted and any(v is not None for v in compiled[0])
+
+
 @pytest.fixture(scope="module")
 def tilted():
     """bench/hardcases.py frames of 14 px modules tilted 40 degrees at 1920x1080 (not read at dbd3196;
