@@ -37,6 +37,7 @@ class Frame:
     relocate: list = field(default_factory=list)       # tracked codes (of found) the first pass may relocate (tracking.py)
     candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
+    crops: dict = field(default_factory=dict)          # the crops made for ZBar, by quad (renderings.render)
     sharpened: bool = False                            # ReaderOptions.sharpened_guess
     bent: bool = False                                 # ReaderOptions.bent_grid
     deblur: bool = False                               # ReaderOptions.deblurred_grid

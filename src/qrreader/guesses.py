@@ -173,7 +173,7 @@ def read_quad(frame: Frame, quad: Quad, how: str, exempt: bool = False):
     if frame.zbar is None:
         return None     # no ZBar here (reader._zbar): the grids only
     try:
-        crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=stop, deblur=frame.deblur)
+        crop = render(grey, quad.corners, quad.size, quad.pol, how, stop=stop, deblur=frame.deblur, crops=frame.crops)
     except cv2.error:
         return None
     if crop is None:

@@ -46,16 +46,25 @@ def render_ppm(how: str) -> int:
 
 
 def render(grey: np.ndarray, corners: np.ndarray, size: int, pol: int, how: str, stop=None,
-           deblur: bool = True) -> Optional[np.ndarray]:
+           deblur: bool = True, crops: Optional[dict] = None) -> Optional[np.ndarray]:
     """One rendering of a located code as a picture for ZBar, dark modules on light: a crop, or a grid (grid_of)
     drawn clean with the function patterns as the standard has them. The code's corners lie QUIET modules in from
-    the picture's corners, at render_ppm(how) px a module; None where grid_of gives none."""
+    the picture's corners, at render_ppm(how) px a module; None where grid_of gives none. crops: a dict that keeps
+    the frame's crops by quad, for its other crop renderings (the binarized crop follows the plain one)."""
     if how in GRIDS:
         got = grid_of(grey, corners, size, pol, how, stop, deblur)
         return None if got is None else draw_grid(got[0], size)
-    crop = rectify(grey, corners, size, background=0 if pol else 255)
-    if pol:
-        crop = 255 - crop
+    key = (np.asarray(corners, np.float64).tobytes(), size, pol)
+    kept = None if crops is None else crops.get(key)
+    if kept is not None and kept[0] is grey:
+        crop = kept[1]
+    else:
+        crop = rectify(grey, corners, size, background=0 if pol else 255)
+        if pol:
+            crop = 255 - crop
+        crop.flags.writeable = False
+        if crops is not None:
+            crops[key] = (grey, crop)
     if how == "binarized":
         block = 2 * (3 * PX_PER_MODULE) + 1
         crop = cv2.adaptiveThreshold(crop, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, block, 5)
