@@ -17,13 +17,16 @@ _DIAG = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
 NONE, CLEAN, ROUGH, FITTED = 0, 1, 2, 3   # ring(): no clean ring; (check_only) a clean one; rough corners; fitted
 
 
+_SHIFT = 20        # a pixel on the fill stacks: y << _SHIFT | x (a window is far under 2^20 px wide): no division
+
+
 @njit
 def _fill(roi, sx, sy, comp):
     """comp = the 8-connected component of roi's 1-pixels containing (sx, sy): (area, left, top, right, bottom)."""
     h, w = roi.shape
     stack = np.empty(2 * h * w + 2, np.int64)
-    n = 0
-    stack[0] = sy * w + sx
+    mask = (1 << _SHIFT) - 1
+    stack[0] = (sy << _SHIFT) | sx
     n = 1
     comp[sy, sx] = 1
     area = 0
@@ -31,7 +34,7 @@ def _fill(roi, sx, sy, comp):
     while n:
         n -= 1
         p = stack[n]
-        y, x = p // w, p % w
+        y, x = p >> _SHIFT, p & mask
         area += 1
         left, right, top, bottom = min(left, x), max(right, x), min(top, y), max(bottom, y)
         for dy in (-1, 0, 1):
@@ -39,7 +42,7 @@ def _fill(roi, sx, sy, comp):
                 yy, xx = y + dy, x + dx
                 if 0 <= yy < h and 0 <= xx < w and comp[yy, xx] == 0 and roi[yy, xx] != 0:
                     comp[yy, xx] = 1
-                    stack[n] = yy * w + xx
+                    stack[n] = (yy << _SHIFT) | xx
                     n += 1
     return area, left, top, right, bottom
 
@@ -56,18 +59,19 @@ def _outer_boundary(comp):
         for x in range(w):
             if (y == 0 or x == 0 or y == h - 1 or x == w - 1) and comp[y, x] == 0 and out[y, x] == 0:
                 out[y, x] = 1
-                stack[n] = y * w + x
+                stack[n] = (y << _SHIFT) | x
                 n += 1
+    mask = (1 << _SHIFT) - 1
     while n:
         n -= 1
         p = stack[n]
-        y, x = p // w, p % w
+        y, x = p >> _SHIFT, p & mask
         for k in range(4):
             yy = y + (1 if k == 0 else -1 if k == 1 else 0)
             xx = x + (1 if k == 2 else -1 if k == 3 else 0)
             if 0 <= yy < h and 0 <= xx < w and comp[yy, xx] == 0 and out[yy, xx] == 0:
                 out[yy, xx] = 1
-                stack[n] = yy * w + xx
+                stack[n] = (yy << _SHIFT) | xx
                 n += 1
     ys = np.empty(h * w, np.int64)
     xs = np.empty(h * w, np.int64)
