@@ -81,14 +81,18 @@ def line_means(dark, a, b, pol):
         major, minor = max(n, 1), min(adx, ady)
         sx, sy = np.sign(dx), np.sign(dy)
         s = 0
+        step, rest = 0, major           # step = (2 k minor + major) // (2 major), kept without a division
         for k in range(n + 1):
-            step = (2 * k * minor + major) // (2 * major)
+            if rest >= 2 * major:       # minor <= major: it passes 2 major at most once a pixel
+                step += 1
+                rest -= 2 * major
             if adx >= ady:
                 x, y = a[i, 0] + sx * k, a[i, 1] + sy * step
             else:
                 x, y = a[i, 0] + sx * step, a[i, 1] + sy * k
             if 0 <= x < w and 0 <= y < h:
                 s += dark[y, x] ^ pol
+            rest += 2 * minor
         out[i] = s / (n + 1)
     return out
 
