@@ -30,7 +30,7 @@ _BILINEAR = _bilinear_table()      # weights in 1/32768: 4 (fy * 32 + fx) + (0 t
 _FLT_EPSILON = 1.1920928955078125e-07
 
 
-@njit
+@njit(inline="always")
 def _bilinear(grey, x, y):
     """grey at (x, y) as cv2.remap(INTER_LINEAR, BORDER_REPLICATE) gives it for a float32 map."""
     h, w = grey.shape
@@ -110,7 +110,7 @@ def homography(src, dst):
     return h
 
 
-@njit
+@njit(inline="always")
 def _project(h, x, y):
     """cv2.perspectiveTransform of one float32 point by h (float64): float32 (x, y)."""
     w = np.float64(x) * h[2, 0] + np.float64(y) * h[2, 1] + h[2, 2]
