@@ -52,6 +52,8 @@ class FinderPatterns:
         ellipse through both, and undone the stretch that a rotated pattern's runs show
         (1 / max(|cos|, |sin|) of the angle)."""
         d = np.asarray(d, np.float64)
+        if d.ndim == 1 and np.ndim(i) == 0:        # one pattern, one direction: compiled, not ten NumPy calls
+            return np.float64(_module_along(float(self.module_x[i]), float(self.module_y[i]), d[0], d[1]))
         n = np.maximum(np.hypot(d[..., 0], d[..., 1]), 1e-12)
         c, s = np.abs(d[..., 0]) / n, np.abs(d[..., 1]) / n
         mx, my = self.module_x[i], self.module_y[i]
@@ -69,6 +71,16 @@ class FinderPatterns:
     def take(self, idx) -> "FinderPatterns":
         return FinderPatterns(self.x[idx], self.y[idx], self.module_x[idx], self.module_y[idx],
                               self.pol[idx], self.strength[idx])
+
+
+@njit(error_model="numpy")            # 0 / 0 is NaN, as in NumPy (a zero direction)
+def _module_along(mx, my, dx, dy):
+    """FinderPatterns.module_along of one pattern (modules mx, my) along (dx, dy), in NumPy's operations (Numba's
+    np.hypot is NumPy's, bit for bit; math.hypot is not: test_finders.py)."""
+    n = max(np.hypot(dx, dy), 1e-12)
+    c, s = abs(dx) / n, abs(dy) / n
+    a, b = c / mx, s / my
+    return max(c, s) / np.sqrt(a * a + b * b)
 
 
 def chord_module(dark: np.ndarray, x: float, y: float, d, pol: int, m: float):

@@ -124,3 +124,30 @@ def test_cluster_hits_are_the_same_interpreted(tmp_path):
         "'width', 'count', 'pol')]))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)
     assert compiled == interpreted and len(compiled[0]) > 10
+
+
+def test_module_along_one_direction_is_the_array_one(tmp_path):
+    """The compiled path for one pattern and one direction gives the NumPy expression's value bit for bit (Numba's
+    np.hypot is NumPy's; math.hypot differs in the last bit on 306 of 200,000 random pairs), compiled and
+    interpreted; a zero direction is NaN in both."""
+    from qrreader.finders import FinderPatterns
+    rng = np.random.default_rng(8)
+    k = 500
+    fp = FinderPatterns(rng.uniform(0, 100, k), rng.uniform(0, 100, k), rng.uniform(1, 20, k), rng.uniform(1, 20, k),
+                        np.zeros(k, np.uint8), np.ones(k))
+    d = rng.normal(size=(k, 2)) * 10.0 ** rng.integers(-3, 4, (k, 1))
+    d[:5, 0] = 0.0
+    d[5, :] = 0.0
+    with np.errstate(invalid="ignore"):                     # NumPy's 0 / 0 of the zero direction
+        whole = fp.module_along(np.arange(k), d)
+        one = np.array([fp.module_along(i, d[i]) for i in range(k)])
+    assert np.array_equal(whole, one, equal_nan=True) and np.isnan(one[5]) and np.isfinite(one[:5]).all()
+    script = (
+        "import json, numpy as np\n"
+        "from qrreader import jit\n"
+        "from qrreader.finders import _module_along\n"
+        "rng = np.random.default_rng(1)\n"
+        "v = rng.uniform(0.5, 30, (50, 4))\n"
+        "print(json.dumps([jit.compiled(), [float(_module_along(*r)).hex() for r in v]]))\n")
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted
