@@ -147,37 +147,29 @@ def samples_at(grey, pts):
 
 @njit
 def _box_sums(v, k):
-    """Sums of v (int64 n x n) over k x k windows, the border replicated (cv2.blur's window, unnormalised)."""
+    """Sums of v (int64 n x n) over k x k windows, the border replicated (cv2.blur's window, unnormalised): each
+    row's sliding sum, then the columns' sliding sums of those, the replicated indices clamped as they slide."""
     n = v.shape[0]
     r = k // 2
-    m = n + 2 * r
-    idx = np.empty(m, np.int64)             # replicated index of each padded position
-    for p in range(m):
-        idx[p] = min(max(p - r, 0), n - 1)
-    rows = np.empty((n, n), np.int64)       # row sums, then column sums of those
-    line = np.empty(m, np.int64)
+    rows = np.empty((n, n), np.int64)
     for i in range(n):
-        for p in range(m):
-            line[p] = v[i, idx[p]]
         s = 0
-        for p in range(k):
-            s += line[p]
+        for p in range(-r, r + 1):
+            s += v[i, min(max(p, 0), n - 1)]
         for j in range(n):
             rows[i, j] = s
-            if j + 1 < n:
-                s += line[j + k] - line[j]
+            s += v[i, min(j + r + 1, n - 1)] - v[i, max(j - r, 0)]
     out = np.empty((n, n), np.int64)
     acc = np.zeros(n, np.int64)
-    for p in range(k):
+    for p in range(-r, r + 1):
+        q = min(max(p, 0), n - 1)
         for j in range(n):
-            acc[j] += rows[idx[p], j]
+            acc[j] += rows[q, j]
     for i in range(n):
+        a, b = min(i + r + 1, n - 1), max(i - r, 0)
         for j in range(n):
             out[i, j] = acc[j]
-        if i + 1 < n:
-            a, b = idx[i + k], idx[i]
-            for j in range(n):
-                acc[j] += rows[a, j] - rows[b, j]
+            acc[j] += rows[a, j] - rows[b, j]
     return out
 
 
