@@ -1,4 +1,5 @@
-"""Speed benchmark (issue 5): qrreader (NumPy, OpenCL on every device found) against ZBar, zxing-cpp and OpenCV.
+"""Speed benchmark (issue 5): qrreader (the compiled CPU backend, OpenCL on every device found) against ZBar, zxing-cpp
+and OpenCV; qrreader-numpy and qrreader:KEY=VALUE,... specs on request.
 
 Frames: generated robot frames (bench/synth.py: clutter, perspective, blur, lighting gradient, noise; every code
 readable by zxing-cpp) at each --sizes with each --codes count, plus the images of --photos DIR. Every reader
@@ -12,7 +13,7 @@ OpenCL profiling events, readback, host post-processing) comes from extra rounds
 the timed ones.
 
     .venv/bin/python -m bench.speed                                # 1080p + 4K, 0/1/5 codes, all readers
-    .venv/bin/python -m bench.speed --sizes 1920x1080 --repeat 9 --readers qrreader-numpy,zxingcpp,zbar
+    .venv/bin/python -m bench.speed --sizes 1920x1080 --repeat 9 --readers qrreader-cpu,zxingcpp,zbar
     .venv/bin/python -m bench.speed --photos ../shared/data/boofcv_qr_v3_dev/detection/close --photo-limit 4
 
 Writes to --out (default bench/out/): speed.md (the tables, also printed), speed.png (bar chart), speed.csv
@@ -142,8 +143,8 @@ def make_readers(names: list[str], log) -> list[Reader]:
     out = []
     for n in names:
         try:
-            if n == "qrreader-numpy":
-                out.append(QR("numpy"))
+            if n in ("qrreader-numpy", "qrreader-cpu"):
+                out.append(QR(n.split("-")[1]))
             elif n == "qrreader-opencl":
                 from qrreader.backends.devices import list_devices
                 devs = list_devices()
@@ -437,7 +438,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--photos", help="folder of real photos (searched recursively)")
     ap.add_argument("--photo-limit", type=int, default=6)
-    ap.add_argument("--readers", default="qrreader-numpy,qrreader-opencl,zxingcpp,zbar,opencv")
+    ap.add_argument("--readers", default="qrreader-cpu,qrreader-opencl,zxingcpp,zbar,opencv")
     ap.add_argument("--repeat", type=int, default=5, help="timed rounds (best of N)")
     ap.add_argument("--stage-repeat", type=int, default=3, help="extra profiled runs for the stage breakdown")
     ap.add_argument("--out", default=str(HERE / "out"))
