@@ -1,5 +1,5 @@
-"""probes.light_runs (timing_size's compiled count) against the NumPy/OpenCV count it replaced, and compiled
-against interpreted."""
+"""probes.timing_points and light_runs (timing_size's compiled points and count) against the NumPy/OpenCV ones they
+replaced, and compiled against interpreted."""
 import cv2
 import numpy as np
 import pytest
@@ -23,36 +23,14 @@ def reference_light_runs(grey, pts, pol, k, shortest):
     return np.bincount(rs[good], minlength=pts.shape[0])
 
 
-def reference_timing_size(grey, centres, module, pol):
-    """timing_size as it was before it was compiled (its NumPy points, reference_light_runs)."""
-    tl, tr, bl = (np.asarray(c, np.float64) for c in centres)
-    sizes = []
-    offs = np.arange(2.4, 3.61, 0.2)
-    for far, other, m_across in ((tr, bl, module[0]), (bl, tr, module[1])):
-        d = far - tl
-        length = float(np.hypot(*d))
-        across = other - tl
-        across = across / max(float(np.hypot(*across)), 1e-9)
-        if length < 14 * m_across or m_across < 1.0:
-            return None
-        trim = 2.5 * m_across / length
-        spm = max(3.0, 2.0 * m_across)
-        steps = int(np.ceil(length / m_across * spm))
-        s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
-        pts = (tl[None, None, :] + s[None, :, None] * d[None, None, :]
-               + (offs * m_across)[:, None, None] * across[None, None, :])
-        if pts.min() < 0 or pts[..., 0].max() > grey.shape[1] - 1 or pts[..., 1].max() > grey.shape[0] - 1:
-            return None
-        counts = reference_light_runs(grey, pts.astype(np.float32), pol, max(3, int(round(4 * spm)) | 1),
-                                      spm / 3.0).tolist()
-        pairs = [a for a, b in zip(counts, counts[1:]) if a == b and a > 0]
-        if not pairs:
-            return None
-        sizes.append(2 * max(pairs) + 13)
-    n = sizes[0]
-    if sizes[0] != sizes[1] or n < 21 or n > 177 or (n - 21) % 4:
-        return None
-    return n
+def reference_timing_points(tl, d, across, offsets, trim, steps, w, h):
+    """probes.timing_points as NumPy made the points before they were compiled: np.linspace, broadcasting, the
+    frame test on the float64 points."""
+    s = np.linspace(trim, 1.0 - trim, steps, dtype=np.float64)
+    pts = tl[None, None, :] + s[None, :, None] * d[None, None, :] + offsets[:, None, None] * across[None, None, :]
+    if pts.min() < 0 or pts[..., 0].max() > w - 1 or pts[..., 1].max() > h - 1:
+        return np.empty((0, steps, 2), np.float32)
+    return pts.astype(np.float32)
 
 
 def _lines(rng, shape, n_lines, steps):
@@ -102,9 +80,27 @@ def test_timing_size_reads_a_placed_code():
     assert timing_size(grey, centres, (m, m), 0) == n
 
 
-def test_timing_size_is_the_numpy_one():
-    """Over placed codes and guesses of their centres and modules off by up to 2 px and 20 %, some lines
-    leaving the frame: the compiled points and count give the size the NumPy ones gave, every time."""
+def test_timing_size_is_the_numpy_one(monkeypatch):
+    """Over placed codes and guesses of their centres and modules off by up to 2 px and 20 %, a quarter of them
+    shifted off the frame: every call's compiled points (or none, outside) and counts are the NumPy ones; the rest
+    of timing_size is the Python it was, here run as it is instead of copied."""
+    from qrreader import probes
+    calls = []
+    compiled_points = probes.timing_points
+
+    def points(*a):
+        got, ref = compiled_points(*a), reference_timing_points(*a)
+        assert np.array_equal(got, ref)
+        calls.append(len(ref))
+        return got
+
+    def runs(*a):
+        got = light_runs(*a)
+        assert got.tolist() == reference_light_runs(*a).tolist()
+        return got
+
+    monkeypatch.setattr(probes, "timing_points", points)
+    monkeypatch.setattr(probes, "light_runs", runs)
     rng = np.random.default_rng(4)
     sizes = []
     for seed, version in enumerate((2, 5, 7, 10)):
@@ -118,11 +114,14 @@ def test_timing_size_is_the_numpy_one():
         m = np.hypot(*(c[1] - c[0])) / n
         for _ in range(40):
             centres = true + rng.uniform(-2, 2, (3, 2))
+            if _ % 4 == 0:
+                centres[:, 0] -= 80.0                # the lines run off the frame's left edge
             module = (m * rng.uniform(0.8, 1.2), m * rng.uniform(0.8, 1.2))
             for pol, img in ((0, grey), (1, 255 - grey)):
-                got = timing_size(img, centres, module, pol)
-                assert got == reference_timing_size(img, centres, module, pol)
-                sizes.append(got)
+                size = timing_size(img, centres, module, pol)
+                if _ % 4:
+                    sizes.append(size)
+    assert calls.count(0) > 0 and len(calls) - calls.count(0) > 200     # lines outside the frame, and inside
     assert sizes.count(None) < len(sizes) // 2 and len(set(sizes)) > 3
 
 
