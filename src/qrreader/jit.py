@@ -9,7 +9,8 @@
 `cache=True` keeps the machine code beside the module (`__pycache__`), or, where that folder cannot be written (a
 system install), in Numba's per-user cache folder; `NUMBA_CACHE_DIR` overrides both. `nogil=True` lets the node's
 workers run compiled stages at once. `NUMBA_DISABLE_JIT=1` runs the same functions as plain Python: each has a test
-that compares both (conftest.compiled_and_interpreted, beside its module's tests; test_jit.py: a whole reading). Without Numba installed the functions run as Python too, slowly, with one warning.
+that compares both (conftest.compiled_and_interpreted, beside its module's tests; test_jit.py: a whole reading).
+Without Numba installed the functions run as Python too, slowly, with one warning.
 """
 from __future__ import annotations
 

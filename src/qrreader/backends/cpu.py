@@ -103,8 +103,8 @@ if compiled():
 
     @njit(inline="always")
     def _lowest_bit(t):
-        """The index of the lowest set bit of t (uint64, not 0): LLVM's cttz, one instruction; the de Bruijn
-        multiply below cost 0.8 ns a pixel more on a cluttered 1080p frame (a boundary every 16 pixels)."""
+        """The index of the lowest set bit of t (uint64, not 0): LLVM's cttz, one instruction; with the de Bruijn
+        multiply below the pass took 3.45 instead of 3.15 ns a pixel on cluttered 1080p frames."""
         return np.int64(trailing_zeros(t))
 else:
     @njit(inline="always")
