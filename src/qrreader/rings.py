@@ -4,7 +4,7 @@ The ring is the 8-connected component of dark pixels found from the centre along
 boundary (the component's pixels next to the background outside it, as cv2.findContours' external contour has
 them), the boundary pixels reaching furthest along the four diagonals, and a least-squares line (cv2.fitLine's
 L2 fit) through each side's middle part. One compiled call per finder instead of a flood fill, a contour, four
-line fits and some thirty NumPy calls (test_corners.py compares it with the OpenCV implementation).
+line fits and some thirty NumPy calls (test_corners.py compares the fills with cv2.floodFill's).
 """
 from __future__ import annotations
 
@@ -22,66 +22,102 @@ _SHIFT = 20        # a pixel on the fill stacks: y << _SHIFT | x (a window is fa
 
 @njit
 def _fill(roi, sx, sy, comp):
-    """comp = the 8-connected component of roi's 1-pixels containing (sx, sy): (area, left, top, right, bottom)."""
+    """comp = the 8-connected component of roi's 1-pixels containing (sx, sy): (area, left, top, right, bottom).
+    Filled a run at a time (a row's maximal run of 1-pixels, marked once; the rows beside it searched over the run
+    and a pixel either side): a pixel costs a load and a store, not eight neighbour tests."""
     h, w = roi.shape
-    stack = np.empty(2 * h * w + 2, np.int64)
-    mask = (1 << _SHIFT) - 1
-    stack[0] = (sy << _SHIFT) | sx
+    runs = np.empty((h * (w // 2 + 1) + 1, 3), np.int64)    # (y, first x, last x): a row holds at most w/2 + 1
+    l, r = sx, sx
+    while l > 0 and roi[sy, l - 1] != 0:
+        l -= 1
+    while r < w - 1 and roi[sy, r + 1] != 0:
+        r += 1
+    comp[sy, l:r + 1] = 1
+    runs[0, 0], runs[0, 1], runs[0, 2] = sy, l, r
     n = 1
-    comp[sy, sx] = 1
-    area = 0
-    left, top, right, bottom = sx, sy, sx, sy
+    area = r - l + 1
+    left, top, right, bottom = l, sy, r, sy
     while n:
         n -= 1
-        p = stack[n]
-        y, x = p >> _SHIFT, p & mask
-        area += 1
-        left, right, top, bottom = min(left, x), max(right, x), min(top, y), max(bottom, y)
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                yy, xx = y + dy, x + dx
-                if 0 <= yy < h and 0 <= xx < w and comp[yy, xx] == 0 and roi[yy, xx] != 0:
-                    comp[yy, xx] = 1
-                    stack[n] = (yy << _SHIFT) | xx
-                    n += 1
+        y, l, r = runs[n, 0], runs[n, 1], runs[n, 2]
+        for yy in (y - 1, y + 1):
+            if yy < 0 or yy >= h:
+                continue
+            x, end = max(l - 1, 0), min(r + 1, w - 1)
+            while x <= end:
+                if roi[yy, x] == 0 or comp[yy, x] != 0:
+                    x += 1
+                    continue
+                a, b = x, x                 # an unmarked run: maximal, since every marked one is
+                while a > 0 and roi[yy, a - 1] != 0:
+                    a -= 1
+                while b < w - 1 and roi[yy, b + 1] != 0:
+                    b += 1
+                comp[yy, a:b + 1] = 1
+                runs[n, 0], runs[n, 1], runs[n, 2] = yy, a, b
+                n += 1
+                area += b - a + 1
+                left, right, top, bottom = min(left, a), max(right, b), min(top, yy), max(bottom, yy)
+                x = b + 2
     return area, left, top, right, bottom
 
 
 @njit
-def _outer_boundary(comp):
+def _outer_boundary(comp, left, top, right, bottom):
     """(ys, xs) of comp's pixels next to the background outside it: 4-connected from beyond the window's edge
-    (the pixels around the ring's inner hole are not outside), in raster order."""
+    (the pixels around the ring's inner hole are not outside), in raster order. Only comp's bounding box and a
+    pixel around it are filled, a run at a time as in _fill: every pixel beyond the box reaches the window's edge
+    in a straight line, so the border pixels of the box are outside and the fill inside it is the window's
+    (test_corners.py compares the boundary with a cv2.floodFill of the whole window)."""
     h, w = comp.shape
-    out = np.zeros((h, w), np.uint8)
-    stack = np.empty(2 * h * w + 2, np.int64)
+    bx, by = max(left - 1, 0), max(top - 1, 0)
+    bw, bh = min(right + 1, w - 1) - bx + 1, min(bottom + 1, h - 1) - by + 1
+    out = np.zeros((bh, bw), np.uint8)
+    runs = np.empty((bh * (bw // 2 + 1) + 1, 3), np.int64)
     n = 0
-    for y in range(h):
-        for x in range(w):
-            if (y == 0 or x == 0 or y == h - 1 or x == w - 1) and comp[y, x] == 0 and out[y, x] == 0:
-                out[y, x] = 1
-                stack[n] = (y << _SHIFT) | x
-                n += 1
-    mask = (1 << _SHIFT) - 1
+    for y in range(bh):
+        step = 1 if y == 0 or y == bh - 1 else max(bw - 1, 1)     # the box's border: whole rows, end columns
+        for x in range(0, bw, step):
+            if comp[by + y, bx + x] != 0 or out[y, x] != 0:
+                continue
+            a, b = x, x
+            while a > 0 and comp[by + y, bx + a - 1] == 0:
+                a -= 1
+            while b < bw - 1 and comp[by + y, bx + b + 1] == 0:
+                b += 1
+            out[y, a:b + 1] = 1
+            runs[n, 0], runs[n, 1], runs[n, 2] = y, a, b
+            n += 1
     while n:
         n -= 1
-        p = stack[n]
-        y, x = p >> _SHIFT, p & mask
-        for k in range(4):
-            yy = y + (1 if k == 0 else -1 if k == 1 else 0)
-            xx = x + (1 if k == 2 else -1 if k == 3 else 0)
-            if 0 <= yy < h and 0 <= xx < w and comp[yy, xx] == 0 and out[yy, xx] == 0:
-                out[yy, xx] = 1
-                stack[n] = (yy << _SHIFT) | xx
+        y, l, r = runs[n, 0], runs[n, 1], runs[n, 2]
+        for yy in (y - 1, y + 1):
+            if yy < 0 or yy >= bh:
+                continue
+            x = l
+            while x <= r:
+                if comp[by + yy, bx + x] != 0 or out[yy, x] != 0:
+                    x += 1
+                    continue
+                a, b = x, x
+                while a > 0 and comp[by + yy, bx + a - 1] == 0:
+                    a -= 1
+                while b < bw - 1 and comp[by + yy, bx + b + 1] == 0:
+                    b += 1
+                out[yy, a:b + 1] = 1
+                runs[n, 0], runs[n, 1], runs[n, 2] = yy, a, b
                 n += 1
-    ys = np.empty(h * w, np.int64)
-    xs = np.empty(h * w, np.int64)
+                x = b + 2
+    ys = np.empty((bottom - top + 1) * (right - left + 1), np.int64)
+    xs = np.empty_like(ys)
     k = 0
-    for y in range(h):
-        for x in range(w):
+    for y in range(top, bottom + 1):
+        for x in range(left, right + 1):
             if comp[y, x] == 0:
                 continue
-            edge = (y == 0 or x == 0 or y == h - 1 or x == w - 1 or out[y - 1, x] or out[y + 1, x]
-                    or out[y, x - 1] or out[y, x + 1])
+            oy, ox = y - by, x - bx
+            edge = (y == 0 or x == 0 or y == h - 1 or x == w - 1 or out[oy - 1, ox] or out[oy + 1, ox]
+                    or out[oy, ox - 1] or out[oy, ox + 1])
             if edge:
                 ys[k] = y
                 xs[k] = x
@@ -161,7 +197,7 @@ def ring(dark, cx, cy, m, ux, uy, vx, vy, pol, check_only):
             return NONE, corners, sides            # runs out of the window: merged with other dark
     if check_only:
         return CLEAN, corners, sides
-    ys, xs = _outer_boundary(comp)
+    ys, xs = _outer_boundary(comp, left, top, right, bottom)
     n = len(xs)
     px = xs.astype(np.float64) + (x0 + 0.5)
     py = ys.astype(np.float64) + (y0 + 0.5)

@@ -108,3 +108,79 @@ def test_line_means_compiled_and_interpreted(tmp_path):
         "print(json.dumps([jit.compiled(), line_means(dark, a, b, 0).tolist(), line_means(dark, a, b, 1).tolist()]))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)
     assert compiled == interpreted
+
+
+def reference_component(roi, sx, sy):
+    """rings._fill's component by cv2.floodFill (8-connected), and rings._outer_boundary's pixels: the
+    component's pixels at the window's edge or 4-beside background that a 4-connected fill from beyond the
+    window's edge reaches, in raster order."""
+    h, w = roi.shape
+    mask = np.zeros((h + 2, w + 2), np.uint8)
+    cv2.floodFill(roi.copy(), mask, (int(sx), int(sy)), 2, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    comp = mask[1:-1, 1:-1]
+    free = np.pad(1 - comp, 1, constant_values=1)      # a ring of background round the window: its outside
+    outside = np.zeros((h + 4, w + 4), np.uint8)
+    cv2.floodFill(free.copy(), outside, (0, 0), 2, 0, 0, 4 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+    out = outside[1:-1, 1:-1]
+    near = (out[:-2, 1:-1] | out[2:, 1:-1] | out[1:-1, :-2] | out[1:-1, 2:]).astype(bool)
+    edge = np.zeros_like(near)
+    edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
+    ys, xs = np.nonzero(comp.astype(bool) & (near | edge))
+    return comp, ys, xs
+
+
+def _blobs(rng, h, w):
+    """Random dark blobs, finder-like rings among them, some reaching the window's edge."""
+    img = (rng.random((h, w)) < rng.uniform(0.2, 0.6)).astype(np.uint8)
+    img = cv2.morphologyEx(img, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    c = (int(rng.integers(0, w)), int(rng.integers(0, h)))
+    cv2.circle(img, c, int(rng.integers(3, 20)), 1, int(rng.integers(1, 5)))
+    return img
+
+
+def test_ring_fills_are_opencvs_component_and_outer_boundary():
+    """rings' run-at-a-time fills against cv2.floodFill: the same component, area and box, the same outer
+    boundary in the same order, on random blobs (holes, specks, touching the window's edge) and drawn finders."""
+    from qrreader import rings
+    rng = np.random.default_rng(11)
+    cases = []
+    for _ in range(300):
+        img = _blobs(rng, int(rng.integers(5, 70)), int(rng.integers(5, 70)))
+        ys, xs = np.nonzero(img)
+        if len(ys):
+            k = int(rng.integers(len(ys)))
+            cases.append((img, int(xs[k]), int(ys[k])))
+    for m, angle in ((4, 0.0), (6, 0.4), (9, 1.1), (12, 2.5)):
+        dark = _finder(m, angle, touch=angle == 0.4)[0]
+        roi = np.ascontiguousarray(dark[200 - 6 * m:200 + 6 * m, 200 - 6 * m:200 + 6 * m])
+        cases.append((roi, int(6 * m + 3 * m * np.cos(angle)), int(6 * m + 3 * m * np.sin(angle))))
+    for roi, sx, sy in cases:
+        comp_ref, ys_ref, xs_ref = reference_component(roi, sx, sy)
+        comp = np.zeros_like(roi)
+        area, left, top, right, bottom = rings._fill(roi, sx, sy, comp)
+        assert np.array_equal(comp, comp_ref)
+        ry, rx = np.nonzero(comp_ref)
+        assert (area, left, top, right, bottom) == (len(ry), rx.min(), ry.min(), rx.max(), ry.max())
+        ys, xs = rings._outer_boundary(comp, left, top, right, bottom)
+        assert np.array_equal(ys, ys_ref) and np.array_equal(xs, xs_ref)
+
+
+def test_ring_compiled_and_interpreted(tmp_path):
+    script = (
+        "import json, sys, numpy as np\n"
+        f"sys.path.insert(0, {str(__import__('os').path.dirname(__file__))!r})\n"
+        "from qrreader import jit, rings\n"
+        "from test_corners import _finder\n"
+        "out = [jit.compiled()]\n"
+        "for m, angle in ((4, 0.0), (6, 0.4), (9, 1.1), (12, 2.5)):\n"
+        "    dark, _, u, v = _finder(m, angle)\n"
+        "    for pol, img in ((0, dark), (1, 1 - dark)):\n"
+        "        for check in (False, True):\n"
+        "            s, c, sd = rings.ring(img, 200.0, 200.0, float(m), u[0], u[1], v[0], v[1], pol, check)\n"
+        "            out.append([int(s), c.tolist(), sd.tolist()])\n"
+        "print(json.dumps(out))\n")
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert [c[0] for c in compiled] == [c[0] for c in interpreted]
+    # the fitted sides' float32 cos and sin: libm's compiled, NumPy's interpreted, a last bit apart
+    for c, i in zip(compiled, interpreted):
+        assert np.allclose(c[1], i[1], rtol=0, atol=1e-4) and np.allclose(c[2], i[2], rtol=0, atol=1e-5)
