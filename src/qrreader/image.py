@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 
 from .errors import ImageFormatError
+from .jit import njit
 
 
 def to_grey(image) -> np.ndarray:
@@ -43,11 +44,29 @@ _SAMPLE_PX = 20_000    # frames of 16x this many pixels are sampled first
 _SAMPLE_MARGIN = 8     # grey levels of range above min_range that the sample must show (test_image.py)
 
 
-def _range(grey: np.ndarray):
-    """The 0.5 % and 99.5 % points of the grey levels."""
-    hist = cv2.calcHist([np.ascontiguousarray(grey)], [0], None, [256], [0, 256]).ravel()
+def _levels(hist: np.ndarray):
+    """The 0.5 % and 99.5 % points of a histogram of grey levels."""
     cdf = np.cumsum(hist) / max(hist.sum(), 1.0)
     return int(np.searchsorted(cdf, 0.005)), int(np.searchsorted(cdf, 0.995))
+
+
+@njit
+def _sample_counts(grey, step):
+    """How many of every step-th pixel of every step-th row have each grey level (float64, as cv2.calcHist's):
+    no copy of the strided sample (with calcHist 0.14 ms of a 1080p frame, this 0.08; test_image.py)."""
+    h, w = grey.shape
+    even, odd = np.zeros(256, np.int64), np.zeros(256, np.int64)   # two tables: no store waits on the last
+    s, wu = np.uint64(step), np.uint64(w)
+    for y in range(0, h, step):
+        row = grey[y]
+        x = np.uint64(0)
+        while x + s < wu:
+            even[row[x]] += 1
+            odd[row[x + s]] += 1
+            x += s + s
+        if x < wu:
+            even[row[x]] += 1
+    return (even + odd).astype(np.float64)
 
 
 def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
@@ -57,10 +76,10 @@ def stretch_contrast(grey: np.ndarray, min_range: int = 64) -> np.ndarray:
     if grey.size >= 16 * _SAMPLE_PX:
         # every 4th pixel of every 4th row first: a frame of clearly enough contrast (most) costs 1/16 of
         # the histogram (1080p: 0.9 -> 0.1 ms); only the others get the exact range below
-        lo, hi = _range(grey[::4, ::4])
+        lo, hi = _levels(_sample_counts(grey, 4))
         if hi - lo >= min_range + _SAMPLE_MARGIN:
             return grey
-    lo, hi = _range(grey)
+    lo, hi = _levels(cv2.calcHist([np.ascontiguousarray(grey)], [0], None, [256], [0, 256]).ravel())
     if hi - lo >= min_range or hi <= lo:
         return grey
     lut = np.clip((np.arange(256) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)

@@ -5,7 +5,7 @@ its first call, so a node's or a CLI's first frame would pay for all of them (RE
 
 It reads a version 2 code drawn from the grid below (no encoder needed), and the same code with errors, through
 the reader's own backend, then runs the registration, the refit's and the sharpest-fourth-corner search once on it,
-the bent grid's sampling, the border search, the finder chord and the dense-scene nearest-pattern search (test_warmup.py: no frame
+the bent grid's sampling, the border search, the finder chord, a large frame's contrast sample and the dense-scene nearest-pattern search (test_warmup.py: no frame
 after it compiles anything).
 """
 from __future__ import annotations
@@ -42,6 +42,7 @@ def warm_up(reader=None) -> float:
     from . import sampling
     from .corners import line_means
     from .finders import chord_module
+    from .image import _sample_counts
     from .qr import read_grid
     from .qr.layout import function_patterns
     from .reader import Reader
@@ -76,6 +77,7 @@ def warm_up(reader=None) -> float:
     best_dark(grey, np.stack(np.meshgrid(c, c), axis=-1).astype(np.float32), False, mask, fdark)    # the bent grid's
     line_means(grey, np.zeros((1, 2), np.int64), np.ones((1, 2), np.int64), 0)
     chord_module(grey, 50.0, 50.0, (1.0, 0.0), 0, 4.0)         # a triplet whose legs' runs disagree
+    _sample_counts(grey, 4)                                    # a large frame's contrast check (the 200 px one is exact)
     # the dense-scene search (more than grouping.EXHAUSTIVE patterns), which the warm-up code does not reach, on the
     # reader's backend (OpenCL: its kernel built for its one work-group size before the first frame)
     pts = np.array([[10, 10], [60, 10], [10, 60]], np.float32)

@@ -33,3 +33,26 @@ def test_a_sample_that_misses_the_contrast_falls_back_to_the_full_histogram():
     out = stretch_contrast(grey)
     np.testing.assert_array_equal(out, _reference(grey))
     assert out is grey                                                     # full range: left as it is
+
+
+def test_sample_counts_are_calchists_of_the_strided_sample():
+    """Odd and even widths and heights, steps 1-5, every level present or not: the same counts."""
+    from qrreader.image import _sample_counts
+    rng = np.random.default_rng(3)
+    for h, w in ((1, 1), (1, 7), (9, 1), (37, 61), (64, 64), (101, 200)):
+        grey = rng.integers(0, 256, (h, w)).astype(np.uint8)
+        for step in range(1, 6):
+            want = cv2.calcHist([np.ascontiguousarray(grey[::step, ::step])], [0], None, [256], [0, 256]).ravel()
+            np.testing.assert_array_equal(_sample_counts(grey, step), want)
+
+
+def test_sample_counts_compiled_and_interpreted(tmp_path):
+    from conftest import compiled_and_interpreted
+    script = (
+        "import json, numpy as np\n"
+        "from qrreader import jit\n"
+        "from qrreader.image import _sample_counts\n"
+        "grey = np.random.default_rng(5).integers(0, 256, (83, 117)).astype(np.uint8)\n"
+        "print(json.dumps([jit.compiled()] + [_sample_counts(grey, s).tolist() for s in (1, 4)]))\n")
+    compiled, interpreted = compiled_and_interpreted(script, tmp_path)
+    assert compiled == interpreted
