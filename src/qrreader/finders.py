@@ -149,6 +149,40 @@ def cluster_hits(h: Hits) -> Clusters:
 
 
 @njit
+def _by_polarity(line, pos2, pol, key):
+    """np.argsort(key, kind="mergesort"): for hits already in (line, pos2) order (as Hits are) the polarity-0
+    hits in their order, then the polarity-1 ones; a full sort otherwise (13 of a call's 60 us at 300 hits)."""
+    n = len(line)
+    for i in range(n - 1):
+        if line[i] > line[i + 1] or (line[i] == line[i + 1] and pos2[i] > pos2[i + 1]):
+            return np.argsort(key, kind="mergesort")
+    order = np.empty(n, np.int64)
+    k = 0
+    for p in (0, 1):
+        for i in range(n):
+            if pol[i] == p:
+                order[k] = i
+                k += 1
+    if k < n:                                   # a polarity other than 0 and 1
+        return np.argsort(key, kind="mergesort")
+    return order
+
+
+@njit
+def _lower_bound(a, v, lo):
+    """np.searchsorted(a, v, side="left") for sorted a whose items before lo are all below v (Numba's
+    searchsorted took ~60 ns a call, most of cluster_hits' time)."""
+    hi = len(a)
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit
 def _cluster_rows(line, pos2, width, pol):
     """cluster_hits compiled: the hits sorted by (polarity, line, position), for each the first hit at or right of
     its position - one module on the next two lines (binary searches), joined by union-find under the smallest
@@ -157,7 +191,7 @@ def _cluster_rows(line, pos2, width, pol):
     span = pos2.max() + 4 * width.max() + 8
     nlines = line.max() + 4
     key = (pol * nlines + line) * span + pos2
-    order = np.argsort(key, kind="mergesort")
+    order = _by_polarity(line, pos2, pol, key)
     skey = key[order]
     root = np.arange(n)
 
@@ -171,7 +205,7 @@ def _cluster_rows(line, pos2, width, pol):
         for t in range(n):
             i = order[t]
             tol2 = max(2, (2 * width[i]) // 7)          # one module, in half pixels
-            lo = np.searchsorted(skey, skey[t] + dl * span - tol2, side="left")
+            lo = _lower_bound(skey, skey[t] + dl * span - tol2, t + 1)
             if lo >= n or skey[lo] > skey[t] + dl * span + tol2:
                 continue
             j = order[lo]                               # nearest-left candidate in the next line(s)

@@ -107,6 +107,29 @@ def test_cluster_hits_are_the_numpy_clusters(k):
         assert len(hits) == 0 or len(got.along) > 0
 
 
+def test_hits_out_of_order_cluster_as_the_numpy_version_does():
+    """cluster_hits takes the (line, pos2) order Hits promise without sorting again (finders._by_polarity); hits
+    in any other order are sorted in full, the same clusters as the NumPy version's."""
+    from qrreader.finders import _by_polarity, _lower_bound
+    from qrreader.scan import Hits
+    rows, _ = scan(threshold(frames()[1], 33, 10))
+    rng = np.random.default_rng(9)
+    for k in range(3):
+        o = rng.permutation(len(rows)) if k else np.arange(len(rows))[::-1]
+        hits = Hits(rows.line[o], rows.pos2[o], rows.width[o], rows.pol[o])
+        got, want = cluster_hits(hits), cluster_hits_numpy(hits)
+        for name, w in zip(("along", "across", "lo", "hi", "width", "count", "pol"), want):
+            assert np.array_equal(getattr(got, name), w), name
+    line, pos2, pol = (np.ascontiguousarray(a, np.int64) for a in (rows.line, rows.pos2, rows.pol))
+    key = (pol * (line.max() + 4) + line) * (pos2.max() + 100) + pos2
+    assert np.array_equal(_by_polarity(line, pos2, pol, key), np.argsort(key, kind="mergesort"))
+    a = np.sort(rng.integers(0, 50, 200))
+    for v in range(-2, 53):
+        want = int(np.searchsorted(a, v, side="left"))
+        for lo in (0, want // 2, want):                      # any start whose items before it are below v
+            assert _lower_bound(a, v, lo) == want
+
+
 def test_find_patterns_still_finds_a_code_s_three():
     rows, cols = scan(threshold(render("three finders", scale=6), 33, 10))
     assert len(find_patterns(rows, cols)) == 3
