@@ -246,13 +246,24 @@ def _cluster_rows(line, pos2, width, pol):
 def _keep_plausible(c: Clusters) -> Clusters:
     """A cluster through a finder centre spans about 3 modules (3/7 of the width) of lines; keep those
     that span at least a tenth of that (blur, noise and rotation lose lines), and at least 2 lines."""
-    need = np.maximum(2, 0.1 * 3.0 * c.width / 7.0)
-    ok = (c.count >= need) & ((c.hi - c.lo + 1) <= 1.5 * c.width)
-    idx = np.nonzero(ok)[0]
-    if len(idx) > MAX_CLUSTERS:
-        idx = idx[np.argsort(-c.count[idx], kind="stable")[:MAX_CLUSTERS]]
-        idx.sort()
-    return Clusters(*(getattr(c, f)[idx] for f in ("along", "across", "lo", "hi", "width", "count", "pol")))
+    return Clusters(*_plausible(c.along, c.across, c.lo, c.hi, c.width, c.count, c.pol))
+
+
+@njit
+def _plausible(along, across, lo, hi, width, count, pol):
+    """_keep_plausible's clusters (at most MAX_CLUSTERS, the most hits; in their order), in one call instead of
+    fifteen NumPy ones (test_finders.py: NumPy's selection)."""
+    n = len(along)
+    idx = np.empty(n, np.int64)
+    k = 0
+    for i in range(n):
+        if count[i] >= max(2.0, 0.1 * 3.0 * width[i] / 7.0) and (hi[i] - lo[i] + 1) <= 1.5 * width[i]:
+            idx[k] = i
+            k += 1
+    idx = idx[:k]
+    if k > MAX_CLUSTERS:
+        idx = np.sort(idx[np.argsort(-count[idx], kind="mergesort")[:MAX_CLUSTERS]])
+    return along[idx], across[idx], lo[idx], hi[idx], width[idx], count[idx], pol[idx]
 
 
 def find_patterns(rows: Hits, cols: Hits) -> FinderPatterns:
@@ -262,49 +273,78 @@ def find_patterns(rows: Hits, cols: Hits) -> FinderPatterns:
     if len(rc.along) == 0 or len(cc.along) == 0:
         z = np.zeros(0)
         return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
-    # candidate pairs: a column cluster whose x is within the largest possible 2 * tol (below) of the
-    # row cluster's (a window in the clusters sorted by x instead of every row x column pair: a textured
-    # photo makes 2,000 x 2,500 of them)
-    by_x = np.argsort(cc.across, kind="stable")
-    sx = cc.across[by_x]
-    reach = 2 * (0.5 + 0.5 * (rc.width + cc.width.max()) / 14.0)
-    lo = np.searchsorted(sx, rc.along - reach, side="left")
-    hi = np.searchsorted(sx, rc.along + reach, side="right")
-    cnt = hi - lo
-    ri = np.repeat(np.arange(len(rc.along)), cnt)
-    ci = by_x[np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(lo, cnt)]
-    # row cluster: x = along, y = across; column cluster: x = across, y = along
-    rx, ry = rc.along[ri], rc.across[ri]
-    cx, cy = cc.across[ci], cc.along[ci]
-    rw, cw = rc.width[ri], cc.width[ci]
-    tol = 0.5 + 0.5 * (rw + cw) / 14.0                      # one module (mean of both), + half a pixel
-    cross = ((rx >= cc.lo[ci] - tol) & (rx <= cc.hi[ci] + tol)
-             & (cy >= rc.lo[ri] - tol) & (cy <= rc.hi[ri] + tol))
-    close = (np.abs(rx - cx) <= 2 * tol) & (np.abs(ry - cy) <= 2 * tol)
-    similar = (rw <= 3.0 * cw) & (cw <= 3.0 * rw)           # strong perspective foreshortens one way
-    same = rc.pol[ri] == cc.pol[ci]
-    ok = np.nonzero(cross & close & similar & same)[0]
-    ri, ci = ri[ok], ci[ok]
-    o = np.lexsort((ci, ri))                                # row-major, as over the full matrix
-    ri, ci = ri[o], ci[o]
-    if len(ri) == 0:
+    ri2, ci2 = _pair_clusters(rc.along, rc.across, rc.lo, rc.hi, rc.width, rc.pol,
+                              cc.along, cc.across, cc.lo, cc.hi, cc.width, cc.pol)
+    if len(ri2) == 0:
         z = np.zeros(0)
         return FinderPatterns(z, z, z, z, np.zeros(0, np.uint8), z)
-    # one-to-one: best pairs first (closest centres), each cluster used once
-    d = np.hypot(rc.along[ri] - cc.across[ci], rc.across[ri] - cc.along[ci])
-    o = np.argsort(d, kind="stable")
-    ri, ci = ri[o], ci[o]
-    _, first_r = np.unique(ri, return_index=True)
-    keep = np.zeros(len(ri), bool)
-    keep[first_r] = True
-    ri2, ci2 = ri[keep], ci[keep]
-    o2 = np.argsort(d[o][keep], kind="stable")
-    ri2, ci2 = ri2[o2], ci2[o2]
-    _, first_c = np.unique(ci2, return_index=True)
-    ri2, ci2 = ri2[np.sort(first_c)], ci2[np.sort(first_c)]
     fp = FinderPatterns(
         x=rc.along[ri2], y=cc.along[ci2],
         module_x=rc.width[ri2] / 7.0, module_y=cc.width[ci2] / 7.0,
         pol=rc.pol[ri2], strength=rc.count[ri2] + cc.count[ci2])
     o3 = np.lexsort((fp.x, fp.y, -fp.strength))   # deterministic order: strongest first
     return fp.take(o3)
+
+
+@njit
+def _pair_clusters(r_along, r_across, r_lo, r_hi, r_width, r_pol, c_along, c_across, c_lo, c_hi, c_width, c_pol):
+    """(row clusters, column clusters) paired into finder patterns, in the patterns' order: the pairs that cross
+    (each one's centre within the other's span, a module of slack and half a pixel), close (centres within two),
+    of similar widths and one polarity; best (closest centres) first, a row cluster's best pair only, then a
+    column cluster's first pair only. The column clusters looked at for a row cluster are those within the
+    largest possible two tolerances of its x (a textured photo makes 2,000 x 2,500 pairs), row by row in x
+    order, then ordered by column cluster as over the full matrix (test_finders.py: the NumPy version's)."""
+    nr = len(r_along)
+    by_x = np.argsort(c_across, kind="mergesort")
+    sx = c_across[by_x]
+    cwmax = c_width.max()
+    lo = np.empty(nr, np.int64)
+    hi = np.empty(nr, np.int64)
+    for i in range(nr):
+        reach = 2 * (0.5 + 0.5 * (r_width[i] + cwmax) / 14.0)
+        lo[i] = np.searchsorted(sx, r_along[i] - reach, side="left")
+        hi[i] = np.searchsorted(sx, r_along[i] + reach, side="right")
+    total = 0
+    for i in range(nr):
+        total += max(hi[i] - lo[i], 0)
+    ri = np.empty(total, np.int64)
+    ci = np.empty(total, np.int64)
+    k = 0
+    for i in range(nr):
+        first = k
+        rx, ry, rw = r_along[i], r_across[i], r_width[i]
+        for t in range(lo[i], hi[i]):
+            j = by_x[t]
+            cx, cy, cw = c_across[j], c_along[j], c_width[j]
+            tol = 0.5 + 0.5 * (rw + cw) / 14.0                # one module (mean of both), + half a pixel
+            if not (rx >= c_lo[j] - tol and rx <= c_hi[j] + tol and cy >= r_lo[i] - tol and cy <= r_hi[i] + tol):
+                continue
+            if not (abs(rx - cx) <= 2 * tol and abs(ry - cy) <= 2 * tol):
+                continue
+            if not (rw <= 3.0 * cw and cw <= 3.0 * rw and r_pol[i] == c_pol[j]):   # perspective: one way
+                continue
+            ri[k] = i
+            ci[k] = j
+            k += 1
+        ci[first:k] = np.sort(ci[first:k])                    # row-major: by column cluster within a row
+    ri, ci = ri[:k], ci[:k]
+    d = np.empty(k)
+    for t in range(k):
+        d[t] = np.hypot(r_along[ri[t]] - c_across[ci[t]], r_across[ri[t]] - c_along[ci[t]])
+    o = np.argsort(d, kind="mergesort")
+    row_used = np.zeros(nr, np.bool_)
+    col_used = np.zeros(len(c_along), np.bool_)
+    out_r = np.empty(k, np.int64)
+    out_c = np.empty(k, np.int64)
+    n = 0
+    for t in o:
+        if row_used[ri[t]]:
+            continue
+        row_used[ri[t]] = True                                # a row cluster's best pair, taken or not
+        if col_used[ci[t]]:
+            continue
+        col_used[ci[t]] = True
+        out_r[n] = ri[t]
+        out_c[n] = ci[t]
+        n += 1
+    return out_r[:n], out_c[:n]

@@ -1,5 +1,7 @@
-"""Stage 3's clustering (finders.cluster_hits, compiled) against the NumPy version it replaced, on the hits of real
-scans, and compiled against interpreted (NUMBA_DISABLE_JIT=1)."""
+"""Stage 3 (finders: cluster_hits, the plausible clusters and their pairing, compiled) against the NumPy versions
+they replaced, on the hits of real scans, and compiled against interpreted (NUMBA_DISABLE_JIT=1)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -130,23 +132,104 @@ def test_hits_out_of_order_cluster_as_the_numpy_version_does():
             assert _lower_bound(a, v, lo) == want
 
 
+def pair_clusters_numpy(rc, cc):
+    """finders._pair_clusters as NumPy had it (the oracle): candidate pairs from a window in the column clusters
+    sorted by x, the tests, row-major order, then the best pairs one-to-one."""
+    by_x = np.argsort(cc.across, kind="stable")
+    sx = cc.across[by_x]
+    reach = 2 * (0.5 + 0.5 * (rc.width + cc.width.max()) / 14.0)
+    lo = np.searchsorted(sx, rc.along - reach, side="left")
+    hi = np.searchsorted(sx, rc.along + reach, side="right")
+    cnt = hi - lo
+    ri = np.repeat(np.arange(len(rc.along)), cnt)
+    ci = by_x[np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(lo, cnt)]
+    rx, ry = rc.along[ri], rc.across[ri]
+    cx, cy = cc.across[ci], cc.along[ci]
+    rw, cw = rc.width[ri], cc.width[ci]
+    tol = 0.5 + 0.5 * (rw + cw) / 14.0
+    cross = ((rx >= cc.lo[ci] - tol) & (rx <= cc.hi[ci] + tol)
+             & (cy >= rc.lo[ri] - tol) & (cy <= rc.hi[ri] + tol))
+    close = (np.abs(rx - cx) <= 2 * tol) & (np.abs(ry - cy) <= 2 * tol)
+    similar = (rw <= 3.0 * cw) & (cw <= 3.0 * rw)
+    ok = np.nonzero(cross & close & similar & (rc.pol[ri] == cc.pol[ci]))[0]
+    ri, ci = ri[ok], ci[ok]
+    o = np.lexsort((ci, ri))
+    ri, ci = ri[o], ci[o]
+    if len(ri) == 0:
+        return ri, ci
+    d = np.hypot(rc.along[ri] - cc.across[ci], rc.across[ri] - cc.along[ci])
+    o = np.argsort(d, kind="stable")
+    ri, ci = ri[o], ci[o]
+    _, first_r = np.unique(ri, return_index=True)
+    keep = np.zeros(len(ri), bool)
+    keep[first_r] = True
+    ri2, ci2 = ri[keep], ci[keep]
+    o2 = np.argsort(d[o][keep], kind="stable")
+    ri2, ci2 = ri2[o2], ci2[o2]
+    _, first_c = np.unique(ci2, return_index=True)
+    return ri2[np.sort(first_c)], ci2[np.sort(first_c)]
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_cluster_pairs_are_the_numpy_ones(k):
+    """The row and column clusters of a code, a sheet, noise and the inverted sheet, and of the same frames with
+    every cluster nudged (ties and near misses of each test): the same pairs in the same order."""
+    from qrreader.finders import _keep_plausible, _pair_clusters
+    rows, cols = scan(threshold(frames()[k], 33, 10))
+    rc, cc = _keep_plausible(cluster_hits(rows)), _keep_plausible(cluster_hits(cols))
+    rng = np.random.default_rng(k)
+    for nudge in (0.0, 0.5, 2.0):
+        for c in (rc, cc):
+            c.along = c.along + nudge * rng.standard_normal(len(c.along))
+        got = _pair_clusters(rc.along, rc.across, rc.lo, rc.hi, rc.width, rc.pol,
+                             cc.along, cc.across, cc.lo, cc.hi, cc.width, cc.pol)
+        want = pair_clusters_numpy(rc, cc)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert k == 2 or nudge or len(got[0]) >= 3
+
+
+def test_plausible_clusters_are_numpys_selection():
+    """finders._plausible against the NumPy selection it replaced, on 5,000 random clusters (over MAX_CLUSTERS:
+    the most hits kept, ties in order) and on a frame's."""
+    from qrreader.finders import MAX_CLUSTERS, Clusters, _keep_plausible
+    rng = np.random.default_rng(6)
+    n = 5000
+    lo = rng.integers(0, 500, n).astype(np.float64)
+    rand = Clusters(rng.random(n) * 600, rng.random(n) * 600, lo, lo + rng.integers(0, 40, n),
+                    rng.integers(7, 60, n).astype(np.float64), rng.integers(1, 12, n).astype(np.float64),
+                    rng.integers(0, 2, n).astype(np.uint8))
+    for c in (rand, cluster_hits(scan(threshold(frames()[2], 33, 10))[0])):
+        need = np.maximum(2, 0.1 * 3.0 * c.width / 7.0)
+        idx = np.nonzero((c.count >= need) & ((c.hi - c.lo + 1) <= 1.5 * c.width))[0]
+        if len(idx) > MAX_CLUSTERS:
+            idx = idx[np.argsort(-c.count[idx], kind="stable")[:MAX_CLUSTERS]]
+            idx.sort()
+        got = _keep_plausible(c)
+        for f in ("along", "across", "lo", "hi", "width", "count", "pol"):
+            assert np.array_equal(getattr(got, f), getattr(c, f)[idx]) and getattr(got, f).dtype == getattr(c, f).dtype
+    assert len(_keep_plausible(rand).along) == MAX_CLUSTERS
+
+
 def test_find_patterns_still_finds_a_code_s_three():
     rows, cols = scan(threshold(render("three finders", scale=6), 33, 10))
     assert len(find_patterns(rows, cols)) == 3
 
 
-def test_cluster_hits_are_the_same_interpreted(tmp_path):
+def test_cluster_hits_and_patterns_are_the_same_interpreted(tmp_path):
     script = (
-        "import json, numpy as np\n"
+        "import json, sys, numpy as np\n"
         "from qrreader import finders, jit, scan, threshold\n"
         "rng = np.random.default_rng(8)\n"
         "grey = (rng.random((160, 200)) * 255).astype(np.uint8)\n"
         "rows, cols = scan.scan(threshold.threshold(grey, 15, 5))\n"
         "c = finders.cluster_hits(rows)\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_finders import frames\n"
+        "fp = finders.find_patterns(*scan.scan(threshold.threshold(frames()[3], 33, 10)))\n"
         "print(json.dumps([jit.compiled()] + [getattr(c, f).tolist() for f in ('along', 'across', 'lo', 'hi', "
-        "'width', 'count', 'pol')]))\n")
+        "'width', 'count', 'pol')] + [fp.x.tolist(), fp.y.tolist(), fp.strength.tolist()]))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)
-    assert compiled == interpreted and len(compiled[0]) > 10
+    assert compiled == interpreted and len(compiled[0]) > 10 and len(compiled[-1]) > 0
 
 
 def test_module_along_one_direction_is_the_array_one(tmp_path):
