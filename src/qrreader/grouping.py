@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .finders import FinderPatterns, chord_module
+from .finders import FinderPatterns, _chord_module, _module_along
 from .jit import njit
 from .thirds import nearest_thirds
 
@@ -263,59 +263,121 @@ def _score(fp: FinderPatterns, tri: np.ndarray, dark: np.ndarray | None = None):
     """(tl, tr, bl, score) arrays of the plausible triples among tri (T, 3). With the binary image, the
     best MAX_CHORD_CHECKS that fail only the leg ratio (by up to 2.2x) have their legs counted again with the modules
     measured along them (finders.chord_module): a code tilted diagonally to the image axes."""
-    p = np.stack([fp.x, fp.y], axis=1)[tri]                     # (T, 3, 2)
-    mod = fp.module[tri]                                         # (T, 3)
-    # side opposite vertex v: between the other two
-    opp = np.stack([np.linalg.norm(p[:, 1] - p[:, 2], axis=1),
-                    np.linalg.norm(p[:, 0] - p[:, 2], axis=1),
-                    np.linalg.norm(p[:, 0] - p[:, 1], axis=1)], axis=1)
-    corner = np.argmax(opp, axis=1)
-    # strong perspective can make a leg longer in pixels than the hypotenuse: where the two longest sides
-    # are close, the corner opposite the second is tried as well (test_grouping.py, a 40-degree tilt)
-    second = np.argsort(opp, axis=1, kind="stable")[:, 1]
-    alt = np.nonzero(np.take_along_axis(opp, second[:, None], 1)[:, 0] >= ALT_CORNER * opp.max(axis=1))[0]
-    if len(alt):
-        keep = np.r_[np.arange(len(tri)), alt]
-        tri, p, mod, corner = tri[keep], p[keep], mod[keep], np.r_[corner, second[alt]]
-    t = np.arange(len(tri))
-    a = p[t, corner]
-    b = p[t, (corner + 1) % 3]
-    c = p[t, (corner + 2) % 3]
-    u, v = b - a, c - a
-    lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
-    cosang = np.einsum("ij,ij->i", u, v) / np.maximum(lu * lv, 1e-9)
-    mmin, mmax = mod.min(axis=1), mod.max(axis=1)
-    ia, ib, ic = tri[t, corner], tri[t, (corner + 1) % 3], tri[t, (corner + 2) % 3]
-    # both legs span size - 7 modules: count them with the module size along each leg (perspective
-    # foreshortens one leg in pixels, not in modules)
-    nu = lu / np.maximum(0.5 * (fp.module_along(ia, u) + fp.module_along(ib, u)), 1e-9)
-    nv = lv / np.maximum(0.5 * (fp.module_along(ia, v) + fp.module_along(ic, v)), 1e-9)
-    ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
-    rest = (mmax <= 2.5 * mmin) & (ratio <= 3.0) & (np.abs(cosang) <= MAX_COS)
-    if dark is not None:
-        nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
-        near = np.nonzero(rest & (nratio > MAX_LEG_RATIO) & (nratio <= 2.2))[0]
-        chords = {}      # (pattern, pattern it points to): a leg shared by several candidates is measured once
+    f = np.ascontiguousarray
+    has = dark is not None
+    return _score_rows(f(fp.x, np.float64), f(fp.y, np.float64), f(fp.module_x, np.float64),
+                       f(fp.module_y, np.float64), f(fp.pol, np.uint8), f(tri, np.int64),
+                       f(dark, np.uint8) if has else np.zeros((1, 1), np.uint8), has)
 
-        def chord(i, j, d):
-            if (i, j) not in chords:
-                chords[i, j] = chord_module(dark, fp.x[i], fp.y[i], d, int(fp.pol[i]), fp.module[i])
-            return chords[i, j]
 
-        for k in near[np.argsort(nratio[near], kind="stable")][:MAX_CHORD_CHECKS]:
-            ms = [chord(ia[k], ib[k], u[k]), chord(ib[k], ia[k], u[k]), chord(ia[k], ic[k], v[k]),
-                  chord(ic[k], ia[k], v[k])]
-            if None not in ms:
-                nu[k], nv[k] = lu[k] / (0.5 * (ms[0] + ms[1])), lv[k] / (0.5 * (ms[2] + ms[3]))
-    legs = 0.5 * (nu + nv)
-    nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
-    ok = rest & (nratio <= MAX_LEG_RATIO) & (legs >= 10) & (legs <= 200)
-    score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
-             + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))
-    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    ok = np.nonzero(ok)[0]
-    tl = tri[ok, corner[ok]]
-    o1 = tri[ok, (corner[ok] + 1) % 3]
-    o2 = tri[ok, (corner[ok] + 2) % 3]
-    pos = cross[ok] > 0
-    return tl, np.where(pos, o1, o2), np.where(pos, o2, o1), score[ok]
+@njit(error_model="numpy")
+def _score_rows(x, y, mx, my, pol, tri, dark, has_dark):
+    """_score compiled: NumPy's arithmetic, operation for operation (test_grouping.py keeps the NumPy version)."""
+    T = tri.shape[0]
+    opp = np.empty((T, 3))
+    corner = np.empty(T, np.int64)
+    second = np.empty(T, np.int64)
+    nalt = 0
+    for t in range(T):
+        for k in range(3):                          # the side opposite vertex k: between the other two
+            i, j = tri[t, 1 if k == 0 else 0], tri[t, 1 if k == 2 else 2]
+            dx, dy = x[i] - x[j], y[i] - y[j]
+            opp[t, k] = np.sqrt(dx * dx + dy * dy)
+        best = 0
+        for k in (1, 2):
+            if opp[t, k] > opp[t, best]:
+                best = k
+        corner[t] = best
+        for k in range(3):                          # the middle one of a stable sort of the three
+            rank = 0
+            for j in range(3):
+                if opp[t, j] < opp[t, k] or (opp[t, j] == opp[t, k] and j < k):
+                    rank += 1
+            if rank == 1:
+                second[t] = k
+        # strong perspective can make a leg longer in pixels than the hypotenuse: where the two longest sides
+        # are close, the corner opposite the second is tried as well (test_grouping.py, a 40-degree tilt)
+        nalt += opp[t, second[t]] >= ALT_CORNER * opp[t, best]
+    R = T + nalt
+    row = np.empty(R, np.int64)                     # each candidate's triple and corner: every triple, then the alts
+    rc = np.empty(R, np.int64)
+    k = T
+    for t in range(T):
+        row[t], rc[t] = t, corner[t]
+        if opp[t, second[t]] >= ALT_CORNER * opp[t, corner[t]]:
+            row[k], rc[k] = t, second[t]
+            k += 1
+    ia, ib, ic = np.empty(R, np.int64), np.empty(R, np.int64), np.empty(R, np.int64)
+    u, v = np.empty((R, 2)), np.empty((R, 2))
+    lu, lv, cosang = np.empty(R), np.empty(R), np.empty(R)
+    nu, nv, ratio, mrat = np.empty(R), np.empty(R), np.empty(R), np.empty(R)
+    rest = np.empty(R, np.bool_)
+    for r in range(R):
+        t, c = row[r], rc[r]
+        a, b, cc = tri[t, c], tri[t, (c + 1) % 3], tri[t, (c + 2) % 3]
+        ia[r], ib[r], ic[r] = a, b, cc
+        u[r, 0], u[r, 1] = x[b] - x[a], y[b] - y[a]
+        v[r, 0], v[r, 1] = x[cc] - x[a], y[cc] - y[a]
+        lu[r] = np.sqrt(u[r, 0] * u[r, 0] + u[r, 1] * u[r, 1])
+        lv[r] = np.sqrt(v[r, 0] * v[r, 0] + v[r, 1] * v[r, 1])
+        cosang[r] = (u[r, 0] * v[r, 0] + u[r, 1] * v[r, 1]) / max(lu[r] * lv[r], 1e-9)
+        m0, m1, m2 = (0.5 * (mx[tri[t, 0]] + my[tri[t, 0]]), 0.5 * (mx[tri[t, 1]] + my[tri[t, 1]]),
+                      0.5 * (mx[tri[t, 2]] + my[tri[t, 2]]))
+        mmin, mmax = min(m0, m1, m2), max(m0, m1, m2)
+        mrat[r] = mmax / max(mmin, 1e-9) - 1.0
+        # both legs span size - 7 modules: count them with the module size along each leg (perspective
+        # foreshortens one leg in pixels, not in modules)
+        nu[r] = lu[r] / max(0.5 * (_module_along(mx[a], my[a], u[r, 0], u[r, 1])
+                                   + _module_along(mx[b], my[b], u[r, 0], u[r, 1])), 1e-9)
+        nv[r] = lv[r] / max(0.5 * (_module_along(mx[a], my[a], v[r, 0], v[r, 1])
+                                   + _module_along(mx[cc], my[cc], v[r, 0], v[r, 1])), 1e-9)
+        ratio[r] = max(lu[r], lv[r]) / max(min(lu[r], lv[r]), 1e-9)
+        rest[r] = mmax <= 2.5 * mmin and ratio[r] <= 3.0 and abs(cosang[r]) <= MAX_COS
+    if has_dark:
+        _chord_checks(x, y, mx, my, pol, dark, ia, ib, ic, u, v, lu, lv, nu, nv, rest)
+    keep = np.zeros(R, np.bool_)
+    score = np.empty(R)
+    for r in range(R):
+        legs = 0.5 * (nu[r] + nv[r])
+        nratio = max(nu[r], nv[r]) / max(min(nu[r], nv[r]), 1e-9)
+        keep[r] = rest[r] and nratio <= MAX_LEG_RATIO and legs >= 10 and legs <= 200
+        score[r] = abs(cosang[r]) + (nratio - 1.0) + 0.25 * (ratio[r] - 1.0) + 0.5 * mrat[r]
+    idx = np.nonzero(keep)[0]
+    tl, tr, bl = ia[idx], np.empty(len(idx), np.int64), np.empty(len(idx), np.int64)
+    for k in range(len(idx)):
+        r = idx[k]
+        pos = u[r, 0] * v[r, 1] - u[r, 1] * v[r, 0] > 0
+        tr[k], bl[k] = (ib[r], ic[r]) if pos else (ic[r], ib[r])
+    return tl, tr, bl, score[idx]
+
+
+@njit(error_model="numpy")
+def _chord_checks(x, y, mx, my, pol, dark, ia, ib, ic, u, v, lu, lv, nu, nv, rest):
+    """The best MAX_CHORD_CHECKS candidates that fail the leg ratio alone (by up to 2.2x) counted again on the
+    finders' chords (nu, nv updated in place); a leg shared by several is measured once (the first direction)."""
+    R = len(nu)
+    nr = np.empty(R)
+    for r in range(R):
+        nr[r] = max(nu[r], nv[r]) / max(min(nu[r], nv[r]), 1e-9)
+    near = np.nonzero(rest & (nr > MAX_LEG_RATIO) & (nr <= 2.2))[0]
+    near = near[np.argsort(nr[near], kind="mergesort")][:MAX_CHORD_CHECKS]
+    keys = np.empty((4 * MAX_CHORD_CHECKS, 2), np.int64)   # (pattern, pattern it points to) -> its chord
+    vals = np.empty(4 * MAX_CHORD_CHECKS)
+    nk = 0
+    ms = np.empty(4)
+    for r in near:
+        for q in range(4):
+            i, j = (ia[r], ib[r]) if q == 0 else (ib[r], ia[r]) if q == 1 else (ia[r], ic[r]) if q == 2 else (ic[r], ia[r])
+            d = u[r] if q < 2 else v[r]
+            got = -2.0
+            for e in range(nk):
+                if keys[e, 0] == i and keys[e, 1] == j:
+                    got = vals[e]
+                    break
+            if got == -2.0:
+                got = _chord_module(dark, x[i], y[i], d[0], d[1], np.int64(pol[i]), 0.5 * (mx[i] + my[i]))
+                keys[nk, 0], keys[nk, 1], vals[nk] = i, j, got
+                nk += 1
+            ms[q] = got
+        if ms.min() >= 0:                           # no chord None (-1)
+            nu[r], nv[r] = lu[r] / (0.5 * (ms[0] + ms[1])), lv[r] / (0.5 * (ms[2] + ms[3]))

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from qrreader.finders import find_patterns
-from qrreader.grouping import EXHAUSTIVE, GAP_MODULES, Triplets, _legs_cross_gap, _predicted_triples, find_triplets
+from qrreader.finders import FinderPatterns, chord_module, find_patterns
+from qrreader.grouping import (ALT_CORNER, EXHAUSTIVE, GAP_MODULES, MAX_CHORD_CHECKS, MAX_COS, MAX_LEG_RATIO, Triplets,
+                               _legs_cross_gap, _predicted_triples, find_triplets)
 from qrreader.scan import scan
 from qrreader.threshold import threshold
 
@@ -356,7 +357,7 @@ def test_the_compiled_nearest_thirds_give_the_numpy_hits(sheet):
 
 
 def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
-    """NUMBA_DISABLE_JIT=1: _leg_gap_rows and _nearest_rows run as Python and give the same answers."""
+    """NUMBA_DISABLE_JIT=1: _leg_gap_rows, _nearest_rows and _score_rows run as Python and give the same answers."""
     script = (
         "import json, numpy as np\n"
         "from qrreader import grouping, jit, thirds\n"
@@ -369,6 +370,127 @@ def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
         "pred = rng.uniform(0, 300, (400, 2)).astype(np.float32)\n"
         "d, i = thirds.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
         " rng.uniform(1, 40, 400))\n"
-        "print(json.dumps([jit.compiled(), gap, [float(x) for x in d], i.tolist()]))\n")
+        "from qrreader.finders import FinderPatterns\n"
+        "fp = FinderPatterns(rng.uniform(0, 300, 30), rng.uniform(0, 200, 30), rng.uniform(1, 3, 30),"
+        " rng.uniform(1, 3, 30), np.zeros(30, np.uint8), np.ones(30))\n"
+        "sc = [a.tolist() for a in grouping._score(fp, grouping._all_triples(30), dark)]\n"
+        "print(json.dumps([jit.compiled(), gap, [float(x) for x in d], i.tolist(), sc]))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)
-    assert compiled == interpreted
+    assert compiled == interpreted and len(compiled[-1][0]) > 0
+
+
+def score_numpy(fp, tri, dark=None, calls=None):
+    """grouping._score as NumPy had it (the oracle); calls: a list that each chord measured is appended to."""
+    p = np.stack([fp.x, fp.y], axis=1)[tri]                     # (T, 3, 2)
+    mod = fp.module[tri]                                         # (T, 3)
+    # side opposite vertex v: between the other two
+    opp = np.stack([np.linalg.norm(p[:, 1] - p[:, 2], axis=1),
+                    np.linalg.norm(p[:, 0] - p[:, 2], axis=1),
+                    np.linalg.norm(p[:, 0] - p[:, 1], axis=1)], axis=1)
+    corner = np.argmax(opp, axis=1)
+    # strong perspective can make a leg longer in pixels than the hypotenuse: where the two longest sides
+    # are close, the corner opposite the second is tried as well (test_grouping.py, a 40-degree tilt)
+    second = np.argsort(opp, axis=1, kind="stable")[:, 1]
+    alt = np.nonzero(np.take_along_axis(opp, second[:, None], 1)[:, 0] >= ALT_CORNER * opp.max(axis=1))[0]
+    if len(alt):
+        keep = np.r_[np.arange(len(tri)), alt]
+        tri, p, mod, corner = tri[keep], p[keep], mod[keep], np.r_[corner, second[alt]]
+    t = np.arange(len(tri))
+    a = p[t, corner]
+    b = p[t, (corner + 1) % 3]
+    c = p[t, (corner + 2) % 3]
+    u, v = b - a, c - a
+    lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    cosang = np.einsum("ij,ij->i", u, v) / np.maximum(lu * lv, 1e-9)
+    mmin, mmax = mod.min(axis=1), mod.max(axis=1)
+    ia, ib, ic = tri[t, corner], tri[t, (corner + 1) % 3], tri[t, (corner + 2) % 3]
+    # both legs span size - 7 modules: count them with the module size along each leg (perspective
+    # foreshortens one leg in pixels, not in modules)
+    nu = lu / np.maximum(0.5 * (fp.module_along(ia, u) + fp.module_along(ib, u)), 1e-9)
+    nv = lv / np.maximum(0.5 * (fp.module_along(ia, v) + fp.module_along(ic, v)), 1e-9)
+    ratio = np.maximum(lu, lv) / np.maximum(np.minimum(lu, lv), 1e-9)
+    rest = (mmax <= 2.5 * mmin) & (ratio <= 3.0) & (np.abs(cosang) <= MAX_COS)
+    if dark is not None:
+        nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
+        near = np.nonzero(rest & (nratio > MAX_LEG_RATIO) & (nratio <= 2.2))[0]
+        chords = {}      # (pattern, pattern it points to): a leg shared by several candidates is measured once
+
+        def chord(i, j, d):
+            if (i, j) not in chords:
+                if calls is not None:
+                    calls.append((i, j))
+                chords[i, j] = chord_module(dark, fp.x[i], fp.y[i], d, int(fp.pol[i]), fp.module[i])
+            return chords[i, j]
+
+        for k in near[np.argsort(nratio[near], kind="stable")][:MAX_CHORD_CHECKS]:
+            ms = [chord(ia[k], ib[k], u[k]), chord(ib[k], ia[k], u[k]), chord(ia[k], ic[k], v[k]),
+                  chord(ic[k], ia[k], v[k])]
+            if None not in ms:
+                nu[k], nv[k] = lu[k] / (0.5 * (ms[0] + ms[1])), lv[k] / (0.5 * (ms[2] + ms[3]))
+    legs = 0.5 * (nu + nv)
+    nratio = np.maximum(nu, nv) / np.maximum(np.minimum(nu, nv), 1e-9)
+    ok = rest & (nratio <= MAX_LEG_RATIO) & (legs >= 10) & (legs <= 200)
+    score = (np.abs(cosang) + (nratio - 1.0) + 0.25 * (ratio - 1.0)
+             + 0.5 * (mmax / np.maximum(mmin, 1e-9) - 1.0))
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    ok = np.nonzero(ok)[0]
+    tl = tri[ok, corner[ok]]
+    o1 = tri[ok, (corner[ok] + 1) % 3]
+    o2 = tri[ok, (corner[ok] + 2) % 3]
+    pos = cross[ok] > 0
+    return tl, np.where(pos, o1, o2), np.where(pos, o2, o1), score[ok]
+
+
+def _corners_of_codes(rng, n_codes):
+    """Finder patterns of n_codes codes under random rotation, scale, perspective-like skew and noise, and a
+    few strays: triples that pass, fail and nearly fail each test."""
+    xs, ys, ms = [], [], []
+    for _ in range(n_codes):
+        c, m = rng.uniform(100, 900, 2), rng.uniform(1.5, 8)
+        size = rng.integers(14, 120)
+        a = rng.uniform(0, 2 * np.pi)
+        u = np.array([np.cos(a), np.sin(a)]) * size * m * rng.uniform(0.6, 1.4)
+        v = np.array([-np.sin(a), np.cos(a)]) * size * m * rng.uniform(0.6, 1.4) + rng.normal(0, 0.2, 2) * size * m
+        for p in (c, c + u, c + v):
+            xs.append(p[0]); ys.append(p[1]); ms.append(m * rng.uniform(0.7, 1.4))
+    for _ in range(3):
+        p = rng.uniform(0, 1000, 2)
+        xs.append(p[0]); ys.append(p[1]); ms.append(rng.uniform(1, 9))
+    mx = np.array(ms) * rng.uniform(0.8, 1.25, len(ms))
+    return FinderPatterns(np.array(xs), np.array(ys), mx, np.array(ms), rng.integers(0, 2, len(ms)).astype(np.uint8) * 0,
+                          np.ones(len(ms)))
+
+
+def _same_scores(got, want):
+    for g, w in zip(got, want):
+        assert g.dtype == w.dtype and np.array_equal(g, w)
+
+
+def test_the_compiled_scores_are_the_numpy_ones(sheet, tilted):
+    """Random codes' patterns (every triple of up to 27), the dense sheet's predicted triples with its binary image,
+    and the 40-degree tilts' frames, whose triplets need the chords: the same triplets, scores and order."""
+    from qrreader.grouping import _all_triples, _score
+    rng = np.random.default_rng(12)
+    kept = 0
+    for k in range(60):
+        fp = _corners_of_codes(rng, 1 + k % 8)
+        tri = _all_triples(len(fp))
+        got = _score(fp, tri)
+        _same_scores(got, score_numpy(fp, tri))
+        kept += len(got[0])
+    assert kept > 100
+    dark, fp = sheet
+    idx = np.nonzero(fp.pol == 0)[0]
+    tri = idx[_predicted_triples(fp, idx)]
+    got = _score(fp, tri, dark)
+    _same_scores(got, score_numpy(fp, tri, dark))
+    assert len(got[0]) > 40
+    chords = []
+    for frame in tilted:
+        dark = threshold(frame.grey, 91, 10)
+        fp = find_patterns(*scan(dark))
+        for pol in (0, 1):
+            idx = np.nonzero(fp.pol == pol)[0][:EXHAUSTIVE]
+            tri = idx[_all_triples(len(idx))]
+            _same_scores(_score(fp, tri, dark), score_numpy(fp, tri, dark, chords))
+    assert chords                               # the chord checks ran
