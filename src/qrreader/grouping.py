@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -138,10 +139,14 @@ class Triplets:
         return self._tested
 
 
+@lru_cache(maxsize=None)
 def _all_triples(n: int) -> np.ndarray:
+    """Every (i < j < k) of n, read-only: at most EXHAUSTIVE + 1 sizes are ever made (a frame made n^3 of them)."""
     i, j, k = np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij")
     m = (i < j) & (j < k)
-    return np.stack([i[m], j[m], k[m]], axis=1)
+    out = np.stack([i[m], j[m], k[m]], axis=1)
+    out.flags.writeable = False
+    return out
 
 
 
