@@ -17,6 +17,7 @@ import numpy as np
 
 from .finders import FinderPatterns, _chord_module, _module_along
 from .jit import njit
+from .leg_gaps import legs_cross_gap
 from .thirds import nearest_thirds
 
 MAX_PATTERNS = 400    # per polarity, strongest first
@@ -27,7 +28,6 @@ MAX_COS = 0.75        # |cos| of the angle between the legs: 41..139 degrees (pe
 ALT_CORNER = 0.9      # the second-longest side this close to the longest: its opposite corner is a candidate too
 MAX_CHORD_CHECKS = 4  # near misses of the leg ratio measured again on the finders' chords, per polarity
 MAX_GAP_TESTS = 32768  # triplets gap-tested per frame, best first: bounds the cost on textures
-GAP_MODULES = 6.0   # a light band this long across a leg is a quiet zone, not code
 
 
 @dataclass
@@ -41,7 +41,7 @@ class Triplet:
 def find_triplets(fp: FinderPatterns, max_triplets: int = MAX_TRIPLETS, dark: np.ndarray | None = None,
                   deadline: float | None = None, nearest=None, exclude: set | None = None) -> "Triplets":
     """Plausible triplets, best first. With the binary image, triplets whose legs cross a gap between
-    two codes are dropped (see _legs_cross_gap), a chunk at a time as the sequence is read (Triplets);
+    two codes are dropped (leg_gaps.legs_cross_gap), a chunk at a time as the sequence is read (Triplets);
     past `deadline` (time.perf_counter()) no more are tested (a sheet of 60 codes gap-tests 18,000 triplets).
     nearest: the backend's nearest_thirds (default NumPy's), for scenes of more than EXHAUSTIVE patterns.
     exclude: a set of pattern indices (the reader's, growing as it reads codes): candidates with one are
@@ -106,7 +106,7 @@ class Triplets:
         if self._exclude:
             used = np.fromiter(self._exclude, np.int64)
             chunk = chunk[~(np.isin(tl[chunk], used) | np.isin(tr[chunk], used) | np.isin(bl[chunk], used))]
-        kept = chunk[~_legs_cross_gap(self._dark, self._fp, tl[chunk], tr[chunk], bl[chunk])]
+        kept = chunk[~legs_cross_gap(self._dark, self._fp, tl[chunk], tr[chunk], bl[chunk])]
         self._items.extend(self._make(i) for i in kept[:self._max - len(self._items)])
 
     def __getitem__(self, k: int) -> Triplet:
@@ -149,80 +149,6 @@ def _all_triples(n: int) -> np.ndarray:
     return out
 
 
-
-
-def _legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np.ndarray, bl: np.ndarray,
-                    samples: int = 64) -> np.ndarray:
-    """For each triplet, whether one of its legs (TL-TR, TL-BL) crosses a light band of GAP_MODULES or
-    more: three lines along the leg, at module rows 3.5, 5 and 6.5 (timing pattern side), sampled
-    between the two finder patterns; a band where all three are light. Inside a code the data and the
-    timing pattern break such runs; between two codes of a dense sheet the quiet zones do not. This
-    keeps the grid of a sheet of codes from forming right-angled triplets across neighbours. The second
-    leg is sampled only where the first has no band (each row's figures are its own: the same answers)."""
-    p = np.stack([fp.x, fp.y], axis=1)
-    m = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
-    pol = fp.pol[tl].astype(np.uint8)
-    bad = _leg_crosses_gap(dark, p[tl], p[tr], p[bl], m, pol, samples)
-    rest = np.nonzero(~bad)[0]
-    bad[rest] = _leg_crosses_gap(dark, p[tl[rest]], p[bl[rest]], p[tr[rest]], m[rest], pol[rest], samples)
-    return bad
-
-
-def _leg_crosses_gap(dark, a, b, c, m, pol, samples):
-    """_legs_cross_gap for one leg a -> b of each row (c: the third pattern, on the code's side). A leg of
-    more modules than samples gets a sample a module: sparser, the timing line's light modules lined up
-    into false bands (high_version/image010 at 1080p, a 170-module leg: its triplet was never made)."""
-    mods = np.hypot(*(b - a).T) / np.maximum(m, 1e-6)
-    need = np.where(mods > samples, samples * np.ceil(mods / samples), samples).astype(np.int64)
-    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), need)
-
-
-def _leg_gap(dark, a, b, c, m, pol, samples: int):
-    """Whether each leg a -> b crosses a light band of GAP_MODULES, sampled `samples` times along it."""
-    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), np.full(len(a), samples, np.int64))
-
-
-def _rows(dark, a, b, c, m, pol):
-    """The compiled leg test's arguments, in the dtypes and layouts it is compiled for."""
-    f = np.ascontiguousarray
-    return (f(dark, np.uint8), f(a, np.float64), f(b, np.float64), f(c, np.float64), f(m, np.float64),
-            f(pol, np.uint8))
-
-
-@njit
-def _leg_gap_rows(dark, a, b, c, m, pol, samples):
-    """For each row, whether its leg a -> b crosses a light band (dark == pol on all three lines, module rows
-    3.5, 5 and 6.5 towards c) of GAP_MODULES or more, sampled samples[i] times between the two finders' outer
-    rings: the arithmetic of the NumPy version it replaced, step for step (test_grouping.py compares both)."""
-    h, w = dark.shape
-    n = a.shape[0]
-    out = np.zeros(n, np.bool_)
-    for i in range(n):
-        k_n = samples[i]
-        lx, ly = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1]
-        length = np.hypot(lx, ly)
-        mods = length / max(m[i], 1e-6)                       # modules between the centres
-        tx, ty = lx / max(length, 1e-6), ly / max(length, 1e-6)
-        nx, ny = -ty, tx
-        side = np.sign((c[i, 0] - a[i, 0]) * nx + (c[i, 1] - a[i, 1]) * ny)   # towards the code's interior
-        s0 = min(max(4.5 / max(mods, 1e-6), 0.0), 0.5)
-        last, longest = -1, 0
-        for k in range(k_n):
-            s = s0 + (1 - 2 * s0) * ((k + 0.5) / k_n)
-            bx, by = a[i, 0] + s * lx, a[i, 1] + s * ly
-            empty = True
-            for off in (0.0, 1.5, 3.0):
-                om = off * m[i]
-                xi = min(max(np.int64(bx + side * nx * om), 0), w - 1)
-                yi = min(max(np.int64(by + side * ny * om), 0), h - 1)
-                if dark[yi, xi] != pol[i]:
-                    empty = False
-                    break
-            if not empty:
-                last = k
-            longest = max(longest, k - last)
-        out[i] = longest * (1 - 2 * s0) * mods / k_n >= GAP_MODULES
-    return out
 
 
 _CHUNK = 8192  # predictions per nearest_thirds call (a deadline is checked between them)

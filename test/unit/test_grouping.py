@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from qrreader.finders import FinderPatterns, chord_module, find_patterns
-from qrreader.grouping import (ALT_CORNER, EXHAUSTIVE, GAP_MODULES, MAX_CHORD_CHECKS, MAX_COS, MAX_LEG_RATIO, Triplets,
-                               _legs_cross_gap, _predicted_triples, find_triplets)
+from qrreader.grouping import (ALT_CORNER, EXHAUSTIVE, MAX_CHORD_CHECKS, MAX_COS, MAX_LEG_RATIO, Triplets,
+                               _predicted_triples, find_triplets)
+from qrreader.leg_gaps import GAP_MODULES, legs_cross_gap
 from qrreader.scan import scan
 from qrreader.threshold import threshold
 
@@ -31,7 +32,7 @@ def test_lazy_gap_test_keeps_what_an_eager_one_keeps(sheet):
     every = list(find_triplets(fp, 10 ** 6))                    # scored, sorted, no gap test
     assert len(every) > 2 * Triplets.CHUNK
     tl, tr, bl = (np.array([getattr(t, f) for t in every]) for f in ("tl", "tr", "bl"))
-    eager = [t for t, bad in zip(every, _legs_cross_gap(dark, fp, tl, tr, bl)) if not bad]
+    eager = [t for t, bad in zip(every, legs_cross_gap(dark, fp, tl, tr, bl)) if not bad]
     for limit in (5, 100):
         lazy = find_triplets(fp, limit, dark)
         assert list(lazy) == eager[:limit]
@@ -271,7 +272,7 @@ def test_a_long_leg_is_sampled_a_module_apart_so_the_timing_row_makes_no_band():
     """high_version/image010 fitted to 1080p: a 170-module leg sampled 64 times met light modules of the
     timing row and the data rows at a few samples running, a 'band'; its triplet was never made (zxing-cpp
     read the code). Here the samples fall ~2 modules apart, all on the timing row's light modules."""
-    from qrreader.grouping import _leg_crosses_gap, _leg_gap
+    from qrreader.leg_gaps import _leg_crosses_gap, _leg_gap
     i = np.array([0])
     sparse = 0
     for seed in range(30):
@@ -287,7 +288,7 @@ def test_a_long_leg_is_sampled_a_module_apart_so_the_timing_row_makes_no_band():
 
 
 def _leg_gap_numpy(dark, a, b, c, m, pol, samples):
-    """The NumPy leg test that grouping._leg_gap_rows replaced (its arithmetic, for the comparison below)."""
+    """The NumPy leg test that leg_gaps._leg_gap_rows replaced (its arithmetic, for the comparison below)."""
     h, w = dark.shape
     flat = dark.ravel()
     n = len(a)
@@ -313,8 +314,8 @@ def _leg_gap_numpy(dark, a, b, c, m, pol, samples):
 
 
 def test_the_compiled_leg_test_is_the_numpy_one(sheet):
-    """grouping._leg_gap_rows on every candidate leg of the sheet and on random legs over it: the NumPy answers."""
-    from qrreader.grouping import _leg_gap
+    """leg_gaps._leg_gap_rows on every candidate leg of the sheet and on random legs over it: the NumPy answers."""
+    from qrreader.leg_gaps import _leg_gap
     dark, fp = sheet
     rng = np.random.default_rng(5)
     h, w = dark.shape
@@ -333,6 +334,36 @@ def test_the_compiled_leg_test_is_the_numpy_one(sheet):
     got = _leg_gap(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl], 64)
     assert np.array_equal(got, _leg_gap_numpy(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl].astype(np.uint8), 64))
     assert got.sum() > 100
+
+
+def test_both_legs_in_one_call_are_the_two_stage_numpy_test(sheet):
+    """legs_cross_gap (one compiled call) against the two-stage version it replaced: the mean module of the three
+    patterns, the TL -> TR legs sampled by their length (a module apart past 64 modules), then the TL -> BL legs
+    of those without a band; on the sheet's candidates, their modules taken as they are and as a third (legs of
+    more than 64 modules)."""
+    dark, fp = sheet
+    tl, tr, bl = (np.asarray(x) for x in zip(*[(t.tl, t.tr, t.bl) for t in find_triplets(fp, 10 ** 6)]))
+    rng = np.random.default_rng(4)
+    for shrink in (1.0, 3.0):
+        f = FinderPatterns(fp.x, fp.y, fp.module_x / shrink, fp.module_y / shrink, fp.pol, fp.strength)
+        p = np.stack([f.x, f.y], axis=1)
+        m = f.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
+        pol = f.pol[tl].astype(np.uint8)
+        want, spaced = np.zeros(len(tl), bool), False
+        for first in (True, False):
+            rows = np.nonzero(~want)[0]
+            a, b, c = p[tl[rows]], p[(tr if first else bl)[rows]], p[(bl if first else tr)[rows]]
+            mods = np.hypot(*(b - a).T) / np.maximum(m[rows], 1e-6)
+            need = np.where(mods > 64, 64 * np.ceil(mods / 64), 64).astype(np.int64)
+            spaced |= bool((need > 64).any())
+            for n in np.unique(need):
+                sel = need == n
+                want[rows[sel]] = _leg_gap_numpy(dark, a[sel], b[sel], c[sel], m[rows][sel], pol[rows][sel], int(n))
+        got = legs_cross_gap(dark, f, tl, tr, bl)
+        assert np.array_equal(got, want) and 0 < got.sum() < len(got)
+        assert shrink == 1 or spaced
+        order = rng.permutation(len(tl))[:50]
+        assert np.array_equal(legs_cross_gap(dark, f, tl[order], tr[order], bl[order]), want[order])
 
 
 def test_the_compiled_nearest_thirds_give_the_numpy_hits(sheet):
@@ -360,12 +391,12 @@ def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
     """NUMBA_DISABLE_JIT=1: _leg_gap_rows, _nearest_rows and _score_rows run as Python and give the same answers."""
     script = (
         "import json, numpy as np\n"
-        "from qrreader import grouping, jit, thirds\n"
+        "from qrreader import grouping, jit, leg_gaps, thirds\n"
         "rng = np.random.default_rng(2)\n"
         "dark = (rng.random((200, 300)) < 0.5).astype(np.uint8)\n"
         "a = rng.uniform(0, 300, (300, 2)); b = a + rng.normal(0, 80, (300, 2)); c = a + rng.normal(0, 80, (300, 2))\n"
         "m = rng.uniform(0.5, 4, 300); pol = rng.integers(0, 2, 300).astype(np.uint8)\n"
-        "gap = grouping._leg_gap(dark, a, b, c, m, pol, 64).tolist()\n"
+        "gap = leg_gaps._leg_gap(dark, a, b, c, m, pol, 64).tolist()\n"
         "pts = rng.uniform(0, 300, (120, 2)).astype(np.float32)\n"
         "pred = rng.uniform(0, 300, (400, 2)).astype(np.float32)\n"
         "d, i = thirds.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
