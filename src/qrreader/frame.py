@@ -35,6 +35,9 @@ class Frame:
     stats: FrameStats = field(default_factory=FrameStats)
     found: list = field(default_factory=list)          # QRCode, in the order read
     relocate: list = field(default_factory=list)       # tracked codes (of found) the first pass may relocate (tracking.py)
+    relocations: dict = field(default_factory=dict)    # index in relocate -> triplets tried on it (-1: relocated)
+    misses: Optional[list] = None                      # the last frame's triplets that failed (tracking.Miss; track)
+    missed: list = field(default_factory=list)         # this frame's, for the next
     candidates: list = field(default_factory=list)     # every located Quad tried (Reader.last_candidates)
     templates: dict = field(default_factory=dict)      # finder_near's drawn templates, for this frame only
     crops: dict = field(default_factory=dict)          # the crops made for ZBar, by quad (renderings.render)

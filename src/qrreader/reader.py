@@ -50,6 +50,7 @@ class Reader:
         self.last_candidates: list = []
         self._tracks: list = []         # options.track: the last frame's codes (tracking.Track) and its shape
         self._tracks_shape = None
+        self._misses: list = []         # options.track: the last frame's triplets that failed (tracking.Miss)
 
     @property
     def backend_name(self) -> str:
@@ -69,7 +70,7 @@ class Reader:
     def forget(self) -> None:
         """Forget the last frame's codes (options.track): the next frame is read as the first of a stream."""
         with self._lock:
-            self._tracks, self._tracks_shape = [], None
+            self._tracks, self._tracks_shape, self._misses = [], None, []
 
     def detect(self, image) -> List[Quad]:
         """Every located code candidate that decode() tries (decoded or not), in the order tried: for
@@ -94,8 +95,10 @@ class Reader:
                       bent=o.bent_grid, deblur=o.deblurred_grid, decoder=o.decoder)
         window = o.auto_window(*grey.shape)
         first = first_pass(grey.shape, o)
-        if o.track and self._tracks and self._tracks_shape == grey.shape:
-            frame.stats.tracked = read_tracked(frame, self._tracks)
+        if o.track:
+            frame.misses = self._misses if self._tracks_shape == grey.shape else []
+            if self._tracks and self._tracks_shape == grey.shape:
+                frame.stats.tracked = read_tracked(frame, self._tracks)
         outcome = self._run(frame, first, first=True)
         clip = bright_marks(grey) if o.bright_marks else None
         # twice the first pass's threshold and scan time per pixel: what a later pass is costed at (passes.runnable)
@@ -114,7 +117,7 @@ class Reader:
         s.zbar_calls, s.zbar_px, s.exempt_calls, s.cut_short = b.used_calls, b.used_px, b.exempt_calls, b.cut_short
         self.last_stats, self.last_candidates = s, frame.candidates
         if o.track:
-            self._tracks, self._tracks_shape = tracks_of(grey, frame.found), grey.shape
+            self._tracks, self._tracks_shape, self._misses = tracks_of(grey, frame.found), grey.shape, frame.missed
         return frame.found
 
     def _run(self, frame: Frame, p: Pass, first: bool = False) -> Optional[PassOutcome]:

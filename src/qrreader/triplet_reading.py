@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .frame import Frame, PassState
 from .guesses import UNCOUNTED, read_triplet, timing_count
-from .tracking import relocate_by
+from .tracking import RETRY, Miss, known_miss, relocate_by
 
 TIMING_RANK = 40    # after a pass's first failure, the best this many triplets whose timing patterns count go first
 
@@ -50,10 +50,23 @@ def read_triplets(frame: Frame, ps: PassState, triplets, max_failures: int) -> N
             if sizes[k] is None:
                 deferred.append(k)
                 continue
+        if frame.misses is not None:
+            # a stream (options.track): the last frame's failures count as failures again, tried every RETRY-th frame
+            centres = ps.centres[[t.tl, t.tr, t.bl]]
+            module = float(ps.fp.module[t.tl]) * ps.scale
+            miss = known_miss(frame.misses, centres, module)
+            if miss is not None and miss.skipped < RETRY - 1:
+                frame.missed.append(Miss(centres, module, miss.skipped + 1))
+                frame.stats.rejected["tracked: failed before"] += 1
+                failures += 1
+                ranking = True
+                continue
         code = read_triplet(frame, ps.dark, ps.fp, t, ps.scale, sizes.get(k, UNCOUNTED))
         if code is None:
             failures += 1
             frame.stats.failures += 1
             ranking = True
+            if frame.misses is not None and not frame.budget.spent:     # tried to the end, not cut short
+                frame.missed.append(Miss(centres, module))
             continue
         frame.accept(code, ps)

@@ -78,3 +78,64 @@ def test_forget_starts_a_new_stream():
     assert r.last_stats.tracked == 1
     r.forget()
     assert [c.text for c in r.decode(img)] == ["forgotten"] and r.last_stats.tracked == 0
+
+
+def test_a_code_that_stayed_is_read_by_its_grid_without_zbar():
+    """The same frame again: the tracked code's module grid at its last corners reads, no ZBar call."""
+    r = qrreader.Reader(backend="numpy", track=True)
+    img = frame("still", CORNERS)
+    r.decode(img)
+    assert [c.text for c in r.decode(frame("still", CORNERS, seed=5))] == ["still"]
+    assert r.last_stats.tracked == 1 and r.last_stats.zbar_calls == 0
+
+
+def _stained(seed):
+    """A code whose data a stain hides (its finders clean): a triplet that no guess reads, frame after frame."""
+    img = frame("a stained code, past what error correction mends", CORNERS, seed=seed)
+    img[170:260, 240:330] = 40
+    return img
+
+
+def test_a_triplet_that_failed_is_skipped_until_its_retry(monkeypatch):
+    """A stained code's triplet fails on the first frame; on the next RETRY - 1 frames it counts as a failure
+    without being read again, on the RETRY-th it is read again; a reader without track reads it every frame."""
+    from qrreader import triplet_reading
+    calls = []
+    real = triplet_reading.read_triplet
+    monkeypatch.setattr(triplet_reading, "read_triplet", lambda *a, **k: calls.append(1) or real(*a, **k))
+    r = qrreader.Reader(backend="numpy", track=True, extra_passes=False)
+    per_frame = []
+    for k in range(2 * tracking.RETRY):
+        n = len(calls)
+        assert r.decode(_stained(k)) == []
+        per_frame.append(len(calls) - n)
+    tried = [n > 0 for n in per_frame]
+    assert tried == [k % tracking.RETRY == 0 for k in range(2 * tracking.RETRY)]
+    assert r.last_stats.rejected["tracked: failed before"] >= 1
+    plain = qrreader.Reader(backend="numpy", extra_passes=False)
+    for k in range(2):
+        n = len(calls)
+        plain.decode(_stained(k))
+        assert len(calls) > n
+
+
+def test_a_tracked_code_is_relocated_by_a_few_triplets_at_most(monkeypatch):
+    """A large code's data makes many triplets inside it: at most RELOCATE_TRIES are located to relocate it, and
+    none once one has."""
+    from types import SimpleNamespace
+    located = []
+    far = SimpleNamespace(corners=CORNERS + 500.0, module=6.0, scaled=lambda s: far)
+    monkeypatch.setattr(tracking, "locate", lambda dark, fp, t: located.append(t) or far)
+    code = qrreader.Reader(backend="numpy").decode(frame("relocated", CORNERS))[0]
+    fr = SimpleNamespace(relocate=[code], relocations={})
+    ps = SimpleNamespace(tracked=np.zeros(9, int), dark=None, fp=None, scale=1, cover=lambda c: None)
+    t = SimpleNamespace(tl=0, tr=1, bl=2)
+    for _ in range(10):
+        tracking.relocate_by(fr, ps, t)
+    assert len(located) == tracking.RELOCATE_TRIES
+    near = SimpleNamespace(corners=code.corners + 1.0, module=6.0, scaled=lambda s: near)
+    monkeypatch.setattr(tracking, "locate", lambda dark, fp, t: located.append(t) or near)
+    fr.relocations.clear()
+    for _ in range(10):
+        tracking.relocate_by(fr, ps, t)
+    assert len(located) == tracking.RELOCATE_TRIES + 1 and fr.relocations[0] == -1
