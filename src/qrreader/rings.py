@@ -62,6 +62,21 @@ def _fill(roi, sx, sy, comp):
     return area, left, top, right, bottom
 
 
+@njit(inline="always")
+def _background_run(comp, by, bx, out, runs, n, y, x):
+    """_outer_boundary's run of background through (x, y) of its box (at bx, by in comp): marked in out, pushed on
+    runs at n; (n + 1, the run's last x)."""
+    bw = out.shape[1]
+    a, b = x, x
+    while a > 0 and comp[by + y, bx + a - 1] == 0:
+        a -= 1
+    while b < bw - 1 and comp[by + y, bx + b + 1] == 0:
+        b += 1
+    out[y, a:b + 1] = 1
+    runs[n, 0], runs[n, 1], runs[n, 2] = y, a, b
+    return n + 1, b
+
+
 @njit
 def _outer_boundary(comp, left, top, right, bottom):
     """(ys, xs) of comp's pixels next to the background outside it: 4-connected from beyond the window's edge
@@ -78,16 +93,8 @@ def _outer_boundary(comp, left, top, right, bottom):
     for y in range(bh):
         step = 1 if y == 0 or y == bh - 1 else max(bw - 1, 1)     # the box's border: whole rows, end columns
         for x in range(0, bw, step):
-            if comp[by + y, bx + x] != 0 or out[y, x] != 0:
-                continue
-            a, b = x, x
-            while a > 0 and comp[by + y, bx + a - 1] == 0:
-                a -= 1
-            while b < bw - 1 and comp[by + y, bx + b + 1] == 0:
-                b += 1
-            out[y, a:b + 1] = 1
-            runs[n, 0], runs[n, 1], runs[n, 2] = y, a, b
-            n += 1
+            if comp[by + y, bx + x] == 0 and out[y, x] == 0:
+                n, _ = _background_run(comp, by, bx, out, runs, n, y, x)
     while n:
         n -= 1
         y, l, r = runs[n, 0], runs[n, 1], runs[n, 2]
@@ -99,14 +106,7 @@ def _outer_boundary(comp, left, top, right, bottom):
                 if comp[by + yy, bx + x] != 0 or out[yy, x] != 0:
                     x += 1
                     continue
-                a, b = x, x
-                while a > 0 and comp[by + yy, bx + a - 1] == 0:
-                    a -= 1
-                while b < bw - 1 and comp[by + yy, bx + b + 1] == 0:
-                    b += 1
-                out[yy, a:b + 1] = 1
-                runs[n, 0], runs[n, 1], runs[n, 2] = yy, a, b
-                n += 1
+                n, b = _background_run(comp, by, bx, out, runs, n, yy, x)
                 x = b + 2
     ys = np.empty((bottom - top + 1) * (right - left + 1), np.int64)
     xs = np.empty_like(ys)
