@@ -166,17 +166,21 @@ def test_ring_fills_are_opencvs_component_and_outer_boundary():
 
 
 def test_ring_compiled_and_interpreted(tmp_path):
+    """rings.ring on drawn finders (both polarities, with and without check_only), compiled and interpreted; the
+    drawings are made here and handed to the script as a file."""
+    cases = [(m, angle, *_finder(m, angle)) for m, angle in ((4, 0.0), (6, 0.4), (9, 1.1), (12, 2.5))]
+    np.savez(tmp_path / "finders.npz", m=[c[0] for c in cases], dark=np.stack([c[2] for c in cases]),
+             u=np.stack([c[4] for c in cases]), v=np.stack([c[5] for c in cases]))
     script = (
-        "import json, sys, numpy as np\n"
-        f"sys.path.insert(0, {str(__import__('os').path.dirname(__file__))!r})\n"
+        "import json, numpy as np\n"
         "from qrreader import jit, rings\n"
-        "from test_corners import _finder\n"
+        f"f = np.load({str(tmp_path / 'finders.npz')!r})\n"
         "out = [jit.compiled()]\n"
-        "for m, angle in ((4, 0.0), (6, 0.4), (9, 1.1), (12, 2.5)):\n"
-        "    dark, _, u, v = _finder(m, angle)\n"
+        "for m, dark, u, v in zip(f['m'], f['dark'], f['u'], f['v']):\n"
         "    for pol, img in ((0, dark), (1, 1 - dark)):\n"
         "        for check in (False, True):\n"
-        "            s, c, sd = rings.ring(img, 200.0, 200.0, float(m), u[0], u[1], v[0], v[1], pol, check)\n"
+        "            s, c, sd = rings.ring(np.ascontiguousarray(img), 200.0, 200.0, float(m), u[0], u[1], v[0], v[1],"
+        " pol, check)\n"
         "            out.append([int(s), c.tolist(), sd.tolist()])\n"
         "print(json.dumps(out))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)

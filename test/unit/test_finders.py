@@ -1,7 +1,5 @@
 """Stage 3 (finders: cluster_hits, the plausible clusters and their pairing, compiled) against the NumPy versions
 they replaced, on the hits of real scans, and compiled against interpreted (NUMBA_DISABLE_JIT=1)."""
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -216,16 +214,16 @@ def test_find_patterns_still_finds_a_code_s_three():
 
 
 def test_cluster_hits_and_patterns_are_the_same_interpreted(tmp_path):
+    np.save(tmp_path / "sheet.npy", frames()[3])          # the inverted sheet: patterns to pair
     script = (
-        "import json, sys, numpy as np\n"
+        "import json, numpy as np\n"
         "from qrreader import finders, jit, scan, threshold\n"
         "rng = np.random.default_rng(8)\n"
         "grey = (rng.random((160, 200)) * 255).astype(np.uint8)\n"
         "rows, cols = scan.scan(threshold.threshold(grey, 15, 5))\n"
         "c = finders.cluster_hits(rows)\n"
-        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
-        "from test_finders import frames\n"
-        "fp = finders.find_patterns(*scan.scan(threshold.threshold(frames()[3], 33, 10)))\n"
+        f"sheet = np.load({str(tmp_path / 'sheet.npy')!r})\n"
+        "fp = finders.find_patterns(*scan.scan(threshold.threshold(sheet, 33, 10)))\n"
         "print(json.dumps([jit.compiled()] + [getattr(c, f).tolist() for f in ('along', 'across', 'lo', 'hi', "
         "'width', 'count', 'pol')] + [fp.x.tolist(), fp.y.tolist(), fp.strength.tolist()]))\n")
     compiled, interpreted = compiled_and_interpreted(script, tmp_path)
