@@ -26,24 +26,6 @@ def legs_cross_gap(dark: np.ndarray, fp: FinderPatterns, tl: np.ndarray, tr: np.
                      f(bl, np.int64), int(samples))
 
 
-def _leg_crosses_gap(dark, a, b, c, m, pol, samples):
-    """legs_cross_gap for one leg a -> b of each row (c: the third pattern, on the code's side), sampled as
-    _leg_samples says."""
-    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), int(samples), True)
-
-
-def _leg_gap(dark, a, b, c, m, pol, samples: int):
-    """Whether each leg a -> b crosses a light band of GAP_MODULES, sampled `samples` times along it."""
-    return _leg_gap_rows(*_rows(dark, a, b, c, m, pol), int(samples), False)
-
-
-def _rows(dark, a, b, c, m, pol):
-    """The compiled leg test's arguments, in the dtypes and layouts it is compiled for."""
-    f = np.ascontiguousarray
-    return (f(dark, np.uint8), f(a, np.float64), f(b, np.float64), f(c, np.float64), f(m, np.float64),
-            f(pol, np.uint8))
-
-
 @njit(inline="always")
 def _leg_samples(ax, ay, bx, by, m, samples):
     """How many samples a leg a -> b gets: `samples`, or one a module when it spans more modules (sparser, the

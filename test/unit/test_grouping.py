@@ -268,23 +268,31 @@ def _long_leg(seed, band=None):
     return dark, fp
 
 
+def leg_gap(dark, a, b, c, m, pol, samples, spaced=False):
+    """leg_gaps' test of each leg a -> b alone (c: the third pattern): `samples` samples, or (spaced) as
+    legs_cross_gap samples a leg."""
+    from qrreader.leg_gaps import _leg_gap_rows
+    f = np.ascontiguousarray
+    return _leg_gap_rows(f(dark, np.uint8), f(a, np.float64), f(b, np.float64), f(c, np.float64), f(m, np.float64),
+                         f(pol, np.uint8), int(samples), spaced)
+
+
 def test_a_long_leg_is_sampled_a_module_apart_so_the_timing_row_makes_no_band():
     """high_version/image010 fitted to 1080p: a 170-module leg sampled 64 times met light modules of the
     timing row and the data rows at a few samples running, a 'band'; its triplet was never made (zxing-cpp
     read the code). Here the samples fall ~2 modules apart, all on the timing row's light modules."""
-    from qrreader.leg_gaps import _leg_crosses_gap, _leg_gap
     i = np.array([0])
     sparse = 0
     for seed in range(30):
         dark, fp = _long_leg(seed)
         p = np.stack([fp.x, fp.y], axis=1)
-        assert not _leg_crosses_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0]
+        assert not leg_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64, spaced=True)[0]
         # 64 samples, ~2 modules apart: every one on the timing row's light modules
-        sparse += bool(_leg_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0])
+        sparse += bool(leg_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0])
     assert sparse >= 20
     dark, fp = _long_leg(0, band=(80, 88))                  # 8 light modules across: a real gap
     p = np.stack([fp.x, fp.y], axis=1)
-    assert _leg_crosses_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64)[0]
+    assert leg_gap(dark, p[[0]], p[[1]], p[[2]], fp.module[i], fp.pol[i], 64, spaced=True)[0]
 
 
 def _leg_gap_numpy(dark, a, b, c, m, pol, samples):
@@ -315,7 +323,6 @@ def _leg_gap_numpy(dark, a, b, c, m, pol, samples):
 
 def test_the_compiled_leg_test_is_the_numpy_one(sheet):
     """leg_gaps._leg_gap_rows on every candidate leg of the sheet and on random legs over it: the NumPy answers."""
-    from qrreader.leg_gaps import _leg_gap
     dark, fp = sheet
     rng = np.random.default_rng(5)
     h, w = dark.shape
@@ -325,13 +332,13 @@ def test_the_compiled_leg_test_is_the_numpy_one(sheet):
     m = rng.uniform(0.5, 6, 4000)
     pol = rng.integers(0, 2, 4000).astype(np.uint8)
     for samples in (64, 130):
-        got = _leg_gap(dark, a, b, c, m, pol, samples)
+        got = leg_gap(dark, a, b, c, m, pol, samples)
         assert np.array_equal(got, _leg_gap_numpy(dark, a, b, c, m, pol, samples))
         assert 0 < got.sum() < len(got)
     tl, tr, bl, _ = (np.asarray(x) for x in zip(*[(t.tl, t.tr, t.bl, 0) for t in find_triplets(fp, 10 ** 6)]))
     p = np.stack([fp.x, fp.y], axis=1)
     mm = fp.module[np.stack([tl, tr, bl], axis=1)].mean(axis=1)
-    got = _leg_gap(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl], 64)
+    got = leg_gap(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl], 64)
     assert np.array_equal(got, _leg_gap_numpy(dark, p[tl], p[tr], p[bl], mm, fp.pol[tl].astype(np.uint8), 64))
     assert got.sum() > 100
 
@@ -396,7 +403,7 @@ def test_the_compiled_grouping_is_the_same_interpreted(tmp_path):
         "dark = (rng.random((200, 300)) < 0.5).astype(np.uint8)\n"
         "a = rng.uniform(0, 300, (300, 2)); b = a + rng.normal(0, 80, (300, 2)); c = a + rng.normal(0, 80, (300, 2))\n"
         "m = rng.uniform(0.5, 4, 300); pol = rng.integers(0, 2, 300).astype(np.uint8)\n"
-        "gap = leg_gaps._leg_gap(dark, a, b, c, m, pol, 64).tolist()\n"
+        "gap = leg_gaps._leg_gap_rows(dark, a, b, c, m, pol, 64, False).tolist()\n"
         "pts = rng.uniform(0, 300, (120, 2)).astype(np.float32)\n"
         "pred = rng.uniform(0, 300, (400, 2)).astype(np.float32)\n"
         "d, i = thirds.nearest_thirds_compiled(pts, pred, rng.integers(0, 120, 400), rng.integers(0, 120, 400),"
